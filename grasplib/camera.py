@@ -1,0 +1,178 @@
+"""Pinhole camera: intrinsics, deprojection, point clouds, normals, and rectangle → 7-D gripper pose.
+
+Camera frame (OpenCV): ``+x`` right along image columns, ``+y`` down along rows, ``+z`` forward along the optical
+axis; metres. Depth maps are float32 metres, ``H×W``, NaN where the sensor has no reading.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rectangles as rect
+
+
+@dataclass(frozen=True)
+class Intrinsics:
+    """Pinhole intrinsics in pixels for an image of ``width × height`` (pixel centres at integers)."""
+
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    width: int
+    height: int
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The ``3×3`` camera matrix ``K``."""
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @classmethod
+    def from_fov(cls, width: int, height: int, fov_y_deg: float) -> Intrinsics:
+        """Square pixels, principal point at the image centre, vertical field of view ``fov_y_deg``."""
+        f = (height / 2) / np.tan(np.radians(fov_y_deg) / 2)
+        return cls(f, f, (width - 1) / 2, (height - 1) / 2, width, height)
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}
+
+
+# Nominal Kinect v1 RGB intrinsics at 640×480 (the Cornell dataset's sensor); used when a dataset gives none.
+KINECT_V1 = Intrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480)
+
+
+def deproject(u: np.ndarray, v: np.ndarray, z: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Pixels ``(u=col, v=row)`` at depth ``z`` (metres) → camera-frame points ``(..., 3)``."""
+    u, v, z = np.broadcast_arrays(np.asarray(u, float), np.asarray(v, float), np.asarray(z, float))
+    return np.stack([(u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z], axis=-1)
+
+
+def project(points: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Camera-frame points ``(..., 3)`` → pixels ``(..., 2)`` as ``(u=col, v=row)``."""
+    p = np.asarray(points, float)
+    return np.stack([K.fx * p[..., 0] / p[..., 2] + K.cx, K.fy * p[..., 1] / p[..., 2] + K.cy], axis=-1)
+
+
+def depth_to_points(depth: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Depth ``H×W`` → organised point cloud ``H×W×3`` (NaN where the depth is missing)."""
+    rows, cols = np.indices(depth.shape)
+    return deproject(cols, rows, depth, K)
+
+
+def points_to_depth(points: np.ndarray, pixel_index: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """Scattered camera-frame points ``(N, 3)`` with their linear pixel index → depth map (NaN elsewhere)."""
+    depth = np.full(shape[0] * shape[1], np.nan, dtype=np.float32)
+    depth[np.asarray(pixel_index, dtype=np.int64)] = np.asarray(points, float)[:, 2]
+    return depth.reshape(shape)
+
+
+def normals(depth: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Unit surface normals ``H×W×3`` from central differences of the organised point cloud, facing the camera.
+
+    NaN where a neighbour's depth is missing.
+    """
+    pts = depth_to_points(depth, K)
+    du = np.full_like(pts, np.nan)
+    dv = np.full_like(pts, np.nan)
+    du[:, 1:-1] = pts[:, 2:] - pts[:, :-2]
+    dv[1:-1] = pts[2:] - pts[:-2]
+    n = np.cross(du, dv)
+    norm = np.linalg.norm(n, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = n / norm
+    flip = n[..., 2] > 0  # face the camera: the normal points towards -z
+    n[flip] *= -1
+    return n
+
+
+@dataclass(frozen=True)
+class GripperPose:
+    """A 7-D parallel-jaw configuration in the camera frame (Jiang 2011 §III).
+
+    ``position`` (3,) metres: the grasp centre on the surface seen at the rectangle's centre.
+    ``rotation`` (3×3): columns are the closing direction, the plate direction and the approach direction
+    (the gripper moves along ``+approach`` to reach the grasp; for a top-down camera view that is ``+z``).
+    ``width`` metres: the opening the rectangle asks for; ``jaw`` metres: its extent along the plates.
+    """
+
+    position: np.ndarray
+    rotation: np.ndarray
+    width: float
+    jaw: float
+
+    @property
+    def approach(self) -> np.ndarray:
+        return self.rotation[:, 2]
+
+
+class DepthMissingError(ValueError):
+    """The rectangle holds no valid depth reading: no 3-D pose can be computed for it."""
+
+
+def rectangle_depth(params: np.ndarray, depth: np.ndarray, strip: str = "middle") -> float:
+    """Robust depth (median, metres) of the valid pixels in a rectangle's middle third, or whole rectangle.
+
+    The middle strip is where the object sits between the plates (Jiang §IV-E); if it has no valid depth the whole
+    rectangle is used; if that has none either :class:`DepthMissingError` is raised.
+    """
+    x, y, theta, w, h = rect._as_params(params)[0]
+    rows, cols = depth.shape
+    widths = [w / 3, w] if strip == "middle" else [w]
+    for ww in widths:
+        corners = rect.centre_to_corners([x, y, theta, ww, h])[0]
+        lo = np.floor(corners.min(axis=0)).astype(int)
+        hi = np.ceil(corners.max(axis=0)).astype(int)
+        lo = np.clip(lo, 0, [cols - 1, rows - 1])
+        hi = np.clip(hi, 0, [cols - 1, rows - 1])
+        yy, xx = np.mgrid[lo[1] : hi[1] + 1, lo[0] : hi[0] + 1]
+        # inside test in the rectangle's own frame
+        dx, dy = xx - x, yy - y
+        along = dx * np.cos(theta) + dy * np.sin(theta)
+        across = -dx * np.sin(theta) + dy * np.cos(theta)
+        inside = (np.abs(along) <= ww / 2 + 0.5) & (np.abs(across) <= h / 2 + 0.5)
+        vals = depth[yy[inside], xx[inside]]
+        vals = vals[np.isfinite(vals) & (vals > 0)]
+        if vals.size:
+            return float(np.median(vals))
+    raise DepthMissingError(f"no valid depth inside the rectangle centred at ({x:.1f}, {y:.1f})")
+
+
+def rectangle_to_pose(
+    params: np.ndarray, depth: np.ndarray, K: Intrinsics, approach: str = "camera"
+) -> GripperPose:
+    """Lift a grasping rectangle (centre form, one row) to a 7-D gripper pose in the camera frame (Jiang §III).
+
+    ``approach="camera"`` approaches along the optical axis (the paper's choice: "the normal to the image plane
+    indicates a good direction to approach"); ``approach="normal"`` along the mean surface normal in the rectangle's
+    middle strip, facing into the surface. The opening width and jaw size in metres come from deprojecting the
+    rectangle's edge midpoints at the grasp depth (exact under the pinhole model).
+    """
+    x, y, theta, w, h = rect._as_params(params)[0]
+    z = rectangle_depth(params, depth)
+    position = deproject(x, y, z, K)
+    u = np.array([np.cos(theta), np.sin(theta)])
+    v = np.array([-np.sin(theta), np.cos(theta)])
+    jaw_a, jaw_b = deproject(*(np.array([x, y]) - u * w / 2), z, K), deproject(*(np.array([x, y]) + u * w / 2), z, K)
+    plate_a, plate_b = deproject(*(np.array([x, y]) - v * h / 2), z, K), deproject(*(np.array([x, y]) + v * h / 2), z, K)
+    closing = jaw_b - jaw_a
+    width = float(np.linalg.norm(closing))
+    jaw = float(np.linalg.norm(plate_b - plate_a))
+    if approach == "camera":
+        a = np.array([0.0, 0.0, 1.0])
+    elif approach == "normal":
+        nmap = normals(depth, K)
+        mid = rect.centre_to_corners([x, y, theta, w / 3, h])[0]
+        lo, hi = np.floor(mid.min(0)).astype(int), np.ceil(mid.max(0)).astype(int)
+        patch = nmap[max(lo[1], 0) : hi[1] + 1, max(lo[0], 0) : hi[0] + 1].reshape(-1, 3)
+        patch = patch[np.all(np.isfinite(patch), axis=1)]
+        a = -patch.mean(axis=0) if len(patch) else np.array([0.0, 0.0, 1.0])
+        a = a / np.linalg.norm(a)
+    else:
+        raise ValueError(f"approach must be 'camera' or 'normal', got {approach!r}")
+    # closing direction made orthogonal to the approach, plates completing a right-handed frame
+    c = closing - a * (closing @ a)
+    c = c / np.linalg.norm(c)
+    b = np.cross(a, c)
+    return GripperPose(position=position, rotation=np.column_stack([c, b, a]), width=width, jaw=jaw)
