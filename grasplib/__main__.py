@@ -1,0 +1,5 @@
+import sys
+
+from grasplib.cli import main
+
+sys.exit(main())
