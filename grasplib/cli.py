@@ -15,7 +15,7 @@ COMMANDS = {
     "inspect": ("grasplib.datasets.inspect", "describe a Cornell-layout folder as one JSON object"),
     "dataset": ("grasplib.sim.dataset", "build or extend the physics-labelled simulated dataset"),
     "evaluate": ("grasplib.evaluate", "train a detector on Cornell-layout folders and evaluate it on another"),
-    "detect": ("grasplib.evaluate_detect", "run a saved detector on one RGB(-D) image"),
+    "detect": ("grasplib.detect", "run a saved detector on one RGB(-D) image"),
     "bench": ("grasplib.bench", "speed benchmarks, printed as JSON"),
     "trials": ("grasplib.sim.trials", "robot grasp trials in PyBullet"),
     "notebooks": ("grasplib.notebooks", "execute the notebooks in order, in place"),
