@@ -154,11 +154,12 @@ def rectangle_to_pose(
     position = deproject(x, y, z, K)
     u = np.array([np.cos(theta), np.sin(theta)])
     v = np.array([-np.sin(theta), np.cos(theta)])
-    jaw_a, jaw_b = deproject(*(np.array([x, y]) - u * w / 2), z, K), deproject(*(np.array([x, y]) + u * w / 2), z, K)
-    plate_a, plate_b = deproject(*(np.array([x, y]) - v * h / 2), z, K), deproject(*(np.array([x, y]) + v * h / 2), z, K)
-    closing = jaw_b - jaw_a
+    # edge midpoints: the two jaws (along the opening) and the two plate ends
+    mids = np.array([x, y]) + np.array([-u * w / 2, u * w / 2, -v * h / 2, v * h / 2])
+    ends = deproject(mids[:, 0], mids[:, 1], z, K)
+    closing = ends[1] - ends[0]
     width = float(np.linalg.norm(closing))
-    jaw = float(np.linalg.norm(plate_b - plate_a))
+    jaw = float(np.linalg.norm(ends[3] - ends[2]))
     if approach == "camera":
         a = np.array([0.0, 0.0, 1.0])
     elif approach == "normal":

@@ -1,0 +1,97 @@
+"""Metric boundaries (≥ vs >) and NDCG against scikit-learn."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.metrics import ndcg_score
+
+from grasplib import metrics as M
+from grasplib import rectangles as R
+
+
+def rect(x, y, w, h, theta=0.0):
+    return R.centre_to_corners([[x, y, theta, w, h]])
+
+
+LABEL = rect(0, 0, 10, 4)
+
+
+def test_rectangle_metric_overlap_boundary_is_inclusive():
+    # shifted by 5 px along the opening: exactly half of the prediction lies inside the label
+    assert R.coverage(rect(5, 0, 10, 4), LABEL)[0, 0] == 0.5
+    assert M.rectangle_metric(rect(5, 0, 10, 4)[0], LABEL)
+    assert not M.rectangle_metric(rect(5.01, 0, 10, 4)[0], LABEL)
+
+
+def test_rectangle_metric_angle_boundary_is_inclusive():
+    inside = rect(0, 0, 2, 1, np.radians(30))  # small prediction fully inside the label, rotated exactly 30°
+    assert M.rectangle_metric(inside[0], LABEL)
+    assert not M.rectangle_metric(rect(0, 0, 2, 1, np.radians(30.01))[0], LABEL)
+
+
+def test_rectangle_metric_uses_coverage_of_the_prediction_not_iou():
+    small = rect(0, 0, 4, 2)  # fully inside: coverage 1, IoU 0.2
+    assert M.rectangle_metric(small[0], LABEL)
+    assert not M.cornell_metric(small[0], LABEL)
+
+
+def test_cornell_metric_boundaries_are_strict():
+    # equal areas, intersection 4/10 of each: IoU = 4 / 16 = 0.25 exactly → fails the strict > 0.25
+    shifted = rect(6, 0, 10, 4)
+    assert R.iou(shifted, LABEL)[0, 0] == 0.25
+    assert not M.cornell_metric(shifted[0], LABEL)
+    assert M.cornell_metric(rect(5.9, 0, 10, 4)[0], LABEL)
+    # exactly 30° fails the strict < 30°, just below passes
+    assert not M.cornell_metric(rect(0, 0, 10, 4, np.radians(30))[0], LABEL)
+    assert M.cornell_metric(rect(0, 0, 10, 4, np.radians(29.9))[0], LABEL)
+
+
+def test_a_90_degree_rotated_copy_fails_the_angle_rule():
+    sq = rect(0, 0, 6, 6)
+    turned = rect(0, 0, 6, 6, np.pi / 2)
+    assert R.iou(turned, sq)[0, 0] == pytest.approx(1.0)
+    assert not M.rectangle_metric(turned[0], sq)
+    assert not M.cornell_metric(turned[0], sq)
+    assert M.rectangle_metric(sq[0], sq) and M.cornell_metric(sq[0], sq)
+
+
+def test_point_metric_boundary_is_inclusive_and_ignores_orientation():
+    assert M.point_metric(rect(3, 4, 10, 4)[0], LABEL, threshold=5.0)  # distance exactly 5
+    assert not M.point_metric(rect(3, 4.01, 10, 4)[0], LABEL, threshold=5.0)
+    # Jiang §VI: the point metric accepts a grasp in a bad orientation that the rectangle metric rejects
+    crossed = rect(0, 0, 10, 4, np.pi / 2)
+    assert M.point_metric(crossed[0], LABEL, threshold=5.0) and not M.rectangle_metric(crossed[0], LABEL)
+
+
+def test_best_over_several_labels():
+    labels = np.concatenate([rect(100, 100, 10, 4), LABEL])
+    assert M.rectangle_metric(LABEL[0], labels) and M.cornell_metric(LABEL[0], labels)
+    assert not M.rectangle_metric(LABEL[0], np.zeros((0, 4, 2)))
+
+
+grades_st = st.lists(st.integers(0, 2), min_size=2, max_size=12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(grades_st, st.data(), st.sampled_from([None, 1, 3, 10]))
+def test_ndcg_agrees_with_sklearn(grades, data, k):
+    scores = data.draw(st.lists(st.integers(0, 4), min_size=len(grades), max_size=len(grades)))  # ties on purpose
+    g, s = np.array(grades, float), np.array(scores, float)
+    if g.sum() == 0:
+        assert M.ndcg_at_k(g, s, k) == 0.0
+        return
+    assert M.ndcg_at_k(g, s, k, gain="linear") == pytest.approx(ndcg_score([g], [s], k=k), abs=1e-12)
+    assert M.ndcg_at_k(g, s, k, gain="exponential") == pytest.approx(ndcg_score([2**g - 1], [s], k=k), abs=1e-12)
+
+
+def test_ndcg_of_the_ideal_order_is_one_and_reversal_is_worse():
+    g = np.array([2, 1, 1, 0, 0, 0])
+    assert M.ndcg_at_k(g, g, k=10) == 1.0
+    assert M.ndcg_at_k(g, -g, k=3) < 0.5
+
+
+def test_wilson_interval_brackets_the_rate():
+    lo, hi = M.wilson_interval(87, 100)
+    assert lo < 0.87 < hi and 0.78 < lo and hi < 0.93
+    assert M.wilson_interval(0, 0) == (0.0, 1.0)
