@@ -1,0 +1,6 @@
+"""Real-data readers and writers: the Cornell grasping dataset layout, Jacquard samples, and k-fold splits.
+
+:mod:`~grasplib.datasets.cornell` reads (and writes) any folder in the Cornell layout ``ROOT/NN/pcdNNNN*``;
+:mod:`~grasplib.datasets.jacquard` reads Jacquard views; :mod:`~grasplib.datasets.splits` makes deterministic
+image-wise and object-wise k-fold splits. Every reader returns :class:`grasplib.frame.Frame` objects.
+"""
