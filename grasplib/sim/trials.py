@@ -1,0 +1,813 @@
+"""Robot grasp trials in PyBullet (issue #5): Jiang 2011 §VII-B's protocol on a simulated Panda.
+
+A trial: render the frame with the eye-to-hand camera → a detector from the registry → its top rectangle → the
+7-D gripper pose (:func:`grasplib.camera.rectangle_to_pose`, camera frame) → the robot frame through the camera's
+*believed* extrinsics → IK (Zhang 2019 §3.4, :mod:`grasplib.sim.ik`) → move to the pregrasp, 10 cm back along the
+approach → straight approach → close → lift 20 cm → hold 30 simulated seconds. As Jiang's Table II (footnote 3) a
+trial records three stages:
+
+* **prediction correct** — the rectangle metric (:func:`grasplib.metrics.rectangle_metric`) of the top rectangle
+  against the scene's labels;
+* **reaching success** — the arm reaches the grasp pose without touching the object first (no contact with a
+  normal force above :attr:`TrialConfig.contact_force` before the fingers close);
+* **grasp-and-hold success** — the object is lifted and still held after the hold.
+
+and the reason of any failure (:data:`FAILURES`); a trial never raises for a physical outcome. The arm is driven by
+its position motors (``setJointMotorControlArray``) while the simulation is stepped; nothing sleeps. A trial builds
+its own fresh ``p.DIRECT`` world, so the same seed gives the same outcome.
+
+Scenes here are table-top scenes of :class:`Primitive` objects (boxes, cylinders) with *geometric* labels (the
+antipodal rectangles across each graspable side, :func:`primitive_labels`) — the trial harness's own minimal
+scenes, used until the physics-labelled dataset of issue #3 is available to it.
+
+Command line: ``python -m grasplib trials --method NAME --objects primitives --trials N --seed S`` prints one JSON
+object (sorted keys): the rate of each stage, per-object rows and failure reasons.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+import pybullet as p
+
+from .. import metrics
+from .. import rectangles as rect
+from ..camera import DepthMissingError, rectangle_to_pose
+from ..detectors import create, names
+from ..frame import Frame
+from . import ik as ikmod
+from .robot import (
+    CameraConfig,
+    EyeToHandCamera,
+    Panda,
+    RobotConfig,
+    gripper_rotation,
+    load_panda,
+)
+from .world import World, WorldConfig, create_world
+
+# Failure reasons, in the order a trial can meet them.
+FAILURES = (
+    "no_detection",  # the detector returned no rectangle
+    "no_depth",  # the rectangle holds no valid depth reading: no 3-D pose
+    "unreachable",  # the grasp or pregrasp pose lies beyond the arm's reach
+    "ik_failure",  # IK did not converge on a pose within reach
+    "collision_on_approach",  # the arm touched an object (or the table) before closing
+    "timeout",  # a motion did not reach its goal in the time allowed
+    "missed",  # the fingers closed on nothing
+    "slipped",  # the object was grasped but fell during the lift or the hold
+    "physics_blowup",  # the simulation diverged (non-finite or absurd velocities)
+)
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """Durations (simulated seconds), distances (m) and success criteria of a trial (Jiang 2011 §VII-B).
+
+    ``pregrasp`` distance back along the approach (10 cm); ``lift`` height (20 cm); ``hold`` seconds held after
+    the lift (30 s, Jiang footnote 3); ``grasp_depth`` how far past the seen surface the TCP goes along the
+    approach; ``min_tcp_height`` lowest TCP height above the table (keeps the fingertips off it);
+    ``contact_force`` N — a contact with an object above this normal force before closing fails the reaching;
+    ``reach_position_tol`` m / ``reach_orientation_tol`` rad — how close to the grasp pose counts as reached;
+    ``approach_step`` m between Cartesian waypoints of the straight approach and lift; ``close_time`` s to close
+    the fingers; ``min_opening`` m — fingers closer than this after closing hold nothing; ``held_fraction`` —
+    held means the object is above its start by at least this fraction of ``lift``; ``check_every`` steps
+    between hold checks; ``blowup_speed`` m/s; ``settle_time`` s before imaging; ``move_timeout`` s extra for a
+    motion to converge; ``ik_method`` ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
+    the believed camera pose (Jiang: 3 mm; 0 = perfect calibration).
+    """
+
+    pregrasp: float = 0.10
+    lift: float = 0.20
+    hold: float = 30.0
+    grasp_depth: float = 0.02
+    min_tcp_height: float = 0.012
+    contact_force: float = 1.0
+    reach_position_tol: float = 0.01
+    reach_orientation_tol: float = np.radians(5.0)
+    approach_step: float = 0.01
+    close_time: float = 0.6
+    min_opening: float = 0.002
+    held_fraction: float = 0.5
+    check_every: int = 24
+    blowup_speed: float = 20.0
+    settle_time: float = 0.5
+    move_timeout: float = 1.5
+    ik_method: str = "jacobian"
+    calibration_error: float = 0.0
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """A simple rigid object for the harness's own scenes: ``shape`` ``"box"`` (``size`` full extents
+    ``(x, y, z)`` m) or ``"cylinder"`` (``size`` ``(diameter, diameter, length)`` m, axis along local ``z``;
+    ``lying`` puts the axis horizontal); ``mass`` kg, ``friction`` lateral coefficient, ``rgba`` colour."""
+
+    name: str
+    category: str
+    shape: str
+    size: tuple[float, float, float]
+    mass: float = 0.15
+    friction: float = 0.8
+    rgba: tuple[float, float, float, float] = (0.8, 0.3, 0.2, 1.0)
+    lying: bool = False
+
+    @property
+    def height(self) -> float:
+        """Height (m) of the object resting on the table."""
+        return self.size[0] if (self.shape == "cylinder" and self.lying) else self.size[2]
+
+
+# The harness's own test objects: 12 categories of primitives, all but the last two graspable by a 0.08 m gripper.
+PRIMITIVES = (
+    Primitive("small box", "box", "box", (0.04, 0.06, 0.05), 0.12, 0.8, (0.85, 0.25, 0.2, 1.0)),
+    Primitive("flat box", "flat_box", "box", (0.05, 0.10, 0.025), 0.10, 0.8, (0.2, 0.5, 0.85, 1.0)),
+    Primitive("long block", "block", "box", (0.03, 0.14, 0.03), 0.10, 0.8, (0.9, 0.75, 0.2, 1.0)),
+    Primitive("cube", "cube", "box", (0.045, 0.045, 0.045), 0.12, 0.8, (0.3, 0.75, 0.35, 1.0)),
+    Primitive("tall box", "tall_box", "box", (0.04, 0.05, 0.11), 0.15, 0.8, (0.6, 0.3, 0.7, 1.0)),
+    Primitive("can", "can", "cylinder", (0.055, 0.055, 0.09), 0.15, 0.8, (0.75, 0.75, 0.8, 1.0)),
+    Primitive("marker", "marker", "cylinder", (0.022, 0.022, 0.13), 0.05, 0.8, (0.15, 0.35, 0.9, 1.0), lying=True),
+    Primitive("tube", "tube", "cylinder", (0.035, 0.035, 0.15), 0.08, 0.8, (0.95, 0.55, 0.15, 1.0), lying=True),
+    Primitive("lid", "lid", "cylinder", (0.07, 0.07, 0.02), 0.05, 0.9, (0.85, 0.15, 0.15, 1.0)),
+    Primitive("stick", "stick", "box", (0.02, 0.16, 0.02), 0.05, 0.8, (0.55, 0.4, 0.25, 1.0)),
+    Primitive("wide box", "wide_box", "box", (0.12, 0.14, 0.05), 0.20, 0.8, (0.4, 0.4, 0.45, 1.0)),
+    Primitive("plate", "plate", "cylinder", (0.16, 0.16, 0.015), 0.15, 0.8, (0.9, 0.9, 0.85, 1.0)),
+)
+
+
+def primitive(name: str) -> Primitive:
+    """The :data:`PRIMITIVES` entry called ``name``."""
+    for q in PRIMITIVES:
+        if q.name == name:
+            return q
+    raise KeyError(f"no primitive called {name!r}; known: {', '.join(q.name for q in PRIMITIVES)}")
+
+
+@dataclass(frozen=True)
+class SceneSpec:
+    """A table-top scene: objects, and the seed that places them (random positions within ``spread`` m of the
+    table centre, random yaw; kept ``min_gap`` m apart)."""
+
+    objects: tuple[Primitive, ...]
+    seed: int = 0
+    spread: float = 0.10
+    min_gap: float = 0.02
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """One trial (Jiang Table II's three stages, and why it failed).
+
+    ``prediction_correct`` rectangle metric of the top rectangle against the scene's labels (``False`` when
+    the scene has no positive label, ``None`` when nothing was detected); ``reached`` reaching success;
+    ``grasped`` the object was between the closed fingers and rose with them; ``held`` grasp-and-hold success;
+    ``failure`` one of :data:`FAILURES` or ``""``; ``detail`` human-readable specifics; ``target`` the name of
+    the object the grasp went to (the object under the rectangle's centre, ``""`` if none); ``width`` m the
+    opening the rectangle asked for; ``ik_iterations`` summed over the IK solves; ``sim_time`` simulated seconds.
+    """
+
+    seed: int
+    method: str
+    objects: tuple[str, ...]
+    prediction_correct: bool | None
+    reached: bool
+    grasped: bool
+    held: bool
+    failure: str
+    detail: str
+    target: str
+    width: float
+    ik_iterations: int
+    sim_time: float
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["objects"] = list(self.objects)
+        d["width"] = round(self.width, 4)
+        d["sim_time"] = round(self.sim_time, 3)
+        return d
+
+
+# -- scenes ------------------------------------------------------------------------------------------------------
+
+
+def spawn_primitive(client, q: Primitive, xy, yaw: float) -> int:
+    """Create ``q`` resting on the table at ``xy`` (m) with yaw ``yaw`` (rad); returns its body id."""
+    if q.shape == "box":
+        half = [s / 2 for s in q.size]
+        col = client.createCollisionShape(p.GEOM_BOX, halfExtents=half)
+        vis = client.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(q.rgba))
+        orn = client.getQuaternionFromEuler([0.0, 0.0, yaw])
+    elif q.shape == "cylinder":
+        r, length = q.size[0] / 2, q.size[2]
+        col = client.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=length)
+        vis = client.createVisualShape(p.GEOM_CYLINDER, radius=r, length=length, rgbaColor=list(q.rgba))
+        orn = client.getQuaternionFromEuler([np.pi / 2, 0.0, yaw] if q.lying else [0.0, 0.0, yaw])
+    else:
+        raise ValueError(f"primitive {q.name!r}: unknown shape {q.shape!r} (box or cylinder)")
+    body = client.createMultiBody(q.mass, col, vis, basePosition=[xy[0], xy[1], q.height / 2 + 1e-4],
+                                  baseOrientation=orn)
+    client.changeDynamics(body, -1, lateralFriction=q.friction, spinningFriction=0.002, rollingFriction=0.0005,
+                          restitution=0.0)
+    return body
+
+
+def place(spec: SceneSpec, rng: np.random.Generator, max_tries: int = 200) -> list[tuple[float, float, float]]:
+    """Random ``(x, y, yaw)`` per object, footprints (bounding circles) at least ``spec.min_gap`` apart.
+
+    Raises ``ValueError`` if ``max_tries`` draws cannot place an object (the scene is too crowded).
+    """
+    placed: list[tuple[float, float, float]] = []
+    radii = [0.5 * float(np.hypot(*sorted(q.size if not q.lying else (q.size[0], q.size[2], 0))[-2:]))
+             for q in spec.objects]
+    for i, _ in enumerate(spec.objects):
+        for _try in range(max_tries):
+            x, y = rng.uniform(-spec.spread, spec.spread, 2)
+            yaw = float(rng.uniform(-np.pi, np.pi))
+            if all(np.hypot(x - a, y - b) >= radii[i] + radii[j] + spec.min_gap
+                   for j, (a, b, _) in enumerate(placed)):
+                placed.append((float(x), float(y), yaw))
+                break
+        else:
+            raise ValueError(f"could not place object {i} ({spec.objects[i].name}) in {max_tries} draws "
+                             f"within ±{spec.spread} m: scene too crowded")
+    return placed
+
+
+def primitive_labels(client, body: int, q: Primitive, camera: EyeToHandCamera, max_opening: float,
+                     margin: float = 0.012, clearance: float = 0.01,
+                     jaw: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Geometric grasp labels of a resting primitive: rectangles ``(N, 4, 2)`` (corners, pixels) and grades ``(N,)``.
+
+    For every horizontal direction across which the object is narrower than ``max_opening - clearance`` the
+    rectangle spans the object plus ``margin`` on each side (at most ``max_opening``) at its top surface, ``jaw`` m
+    along the plates:
+    centred (grade 2) and, for elongated objects, a quarter of the length off centre (grade 1). An upright cylinder
+    gets six angles. Corners are projected with the camera's true pose; ``v0→v1`` is the closing direction.
+    """
+    pos, orn = client.getBasePositionAndOrientation(body)
+    R = np.array(client.getMatrixFromQuaternion(orn)).reshape(3, 3)
+    top = np.array(pos) + np.array([0.0, 0.0, q.height / 2])
+    dirs: list[tuple[np.ndarray, float, float]] = []  # (closing direction, width across, length along)
+    if q.shape == "box":
+        ax, ay = R[:, 0], R[:, 1]
+        dirs += [(ax, q.size[0], q.size[1]), (ay, q.size[1], q.size[0])]
+    elif q.lying:  # axis (local z) horizontal: close across it
+        axis = R[:, 2]
+        across = np.cross([0.0, 0.0, 1.0], axis)
+        dirs.append((across / np.linalg.norm(across), q.size[0], q.size[2]))
+    else:
+        dirs += [(np.array([np.cos(a), np.sin(a), 0.0]), q.size[0], q.size[0]) for a in np.arange(6) * np.pi / 6]
+    corners, grades = [], []
+    for c, across, along in dirs:
+        if across > max_opening - clearance:
+            continue
+        c = c - np.array([0.0, 0.0, c[2]])
+        c /= np.linalg.norm(c)
+        b = np.cross([0.0, 0.0, 1.0], c)
+        offsets = [(0.0, 2)] + ([(-along / 4, 1), (along / 4, 1)] if along > 2.5 * jaw else [])
+        for off, grade in offsets:
+            centre = top + b * off
+            hw, hj = min(across / 2 + margin, max_opening / 2), jaw / 2
+            pts = np.array([centre - c * hw - b * hj, centre + c * hw - b * hj, centre + c * hw + b * hj,
+                            centre - c * hw + b * hj])
+            corners.append(camera.project(pts))
+            grades.append(grade)
+    if not corners:
+        return np.zeros((0, 4, 2)), np.zeros(0, int)
+    return np.array(corners), np.array(grades, int)
+
+
+# -- motion -----------------------------------------------------------------------------------------------------
+
+
+class Blowup(Exception):
+    """The simulation diverged (raised inside the harness, turned into a ``physics_blowup`` outcome)."""
+
+
+@dataclass
+class _Run:
+    """The state of one trial while it runs: world, robot, kinematics, the scene's bodies, and the observer."""
+
+    world: World
+    robot: Panda
+    kin: ikmod.Kinematics
+    config: TrialConfig
+    bodies: list[int]
+    observer: Callable[[str, float], None] | None = None
+    steps: int = 0
+    stage: str = "setup"
+
+    @property
+    def client(self):
+        return self.world.client
+
+    def step(self) -> None:
+        self.client.stepSimulation()
+        self.steps += 1
+        if self.steps % self.config.check_every == 0:
+            self._check_blowup()
+            if self.observer is not None:
+                self.observer(self.stage, self.steps * self.world.dt)
+
+    def _check_blowup(self) -> None:
+        for b in self.bodies:
+            lin, ang = self.client.getBaseVelocity(b)
+            pos, _ = self.client.getBasePositionAndOrientation(b)
+            v = np.concatenate([lin, ang, pos])
+            if not np.all(np.isfinite(v)) or np.linalg.norm(lin) > self.config.blowup_speed or \
+                    np.linalg.norm(pos) > 10.0:
+                raise Blowup(f"body {b} diverged: speed {np.linalg.norm(lin):.1f} m/s at {np.round(pos, 2)}")
+
+    def object_contact(self, bodies: list[int]) -> tuple[int, float]:
+        """The body among ``bodies`` touched by the robot with the largest normal force (N), or ``(-1, 0)``."""
+        best, force = -1, 0.0
+        for b in bodies:
+            for c in self.client.getContactPoints(bodyA=self.robot.body, bodyB=b):
+                if c[9] > force:
+                    best, force = b, float(c[9])
+        return best, force
+
+    def move(self, q_goal: np.ndarray, watch: list[int] | None = None, speed: float | None = None) -> str:
+        """Drive the arm to ``q_goal`` (7,) rad along a joint-space line at ``speed`` × the velocity limits,
+        stepping the simulation. Returns ``""``, ``"collision: …"`` (a robot contact above the force threshold
+        with a body of ``watch``) or ``"timeout: …"``."""
+        q0 = self.robot.joint_positions()
+        speed = self.robot.config.speed_scale if speed is None else speed
+        dt = self.world.dt
+        duration = float(np.max(np.abs(q_goal - q0) / (self.robot.max_velocity * speed)))
+        n = max(1, int(np.ceil(duration / dt)))
+        for k in range(1, n + 1):
+            self.robot.command_arm(q0 + (q_goal - q0) * k / n)
+            self.step()
+            if watch:
+                b, f = self.object_contact(watch)
+                if f > self.config.contact_force:
+                    return f"collision: robot touched body {b} with {f:.1f} N"
+        for _ in range(int(self.config.move_timeout / dt)):
+            if np.max(np.abs(self.robot.joint_positions() - q_goal)) < 2e-3:
+                return ""
+            self.step()
+            if watch:
+                b, f = self.object_contact(watch)
+                if f > self.config.contact_force:
+                    return f"collision: robot touched body {b} with {f:.1f} N"
+        err = float(np.max(np.abs(self.robot.joint_positions() - q_goal)))
+        return f"timeout: joint error {err:.3f} rad after {self.config.move_timeout} s"
+
+    def hold_steps(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.world.dt))):
+            self.step()
+
+
+def _target_poses(T_grasp: np.ndarray, config: TrialConfig, n_approach: int) -> list[np.ndarray]:
+    """TCP poses from the pregrasp (``config.pregrasp`` back along the approach) to the grasp, ``n_approach`` + 1
+    of them evenly spaced on the straight line."""
+    a = T_grasp[:3, 2]
+    out = []
+    for k in range(n_approach + 1):
+        T = T_grasp.copy()
+        T[:3, 3] = T_grasp[:3, 3] - a * config.pregrasp * (1 - k / n_approach)
+        out.append(T)
+    return out
+
+
+def _solve_path(run: _Run, poses: list[np.ndarray], q0: np.ndarray) -> tuple[list[np.ndarray], str, str, int]:
+    """IK for a sequence of poses, each warm-started from the last. Returns ``(qs, failure, detail, iterations)``."""
+    qs, q, total = [], q0, 0
+    for T in poses:
+        r = ikmod.solve(run.kin, T, q, run.config.ik_method)
+        total += r.iterations
+        if not r.success:
+            return qs, ("unreachable" if r.failure_kind == "unreachable" else "ik_failure"), r.reason, total
+        q = r.q
+        qs.append(q)
+    return qs, "", "", total
+
+
+# -- the trial --------------------------------------------------------------------------------------------------
+
+
+# Trials step the world with 20 solver iterations instead of the labelling's 50: a 30 s hold is 7200 steps, and
+# 20 iterations make a trial about 4× faster (bench/bench_trials.py measures both and how often outcomes agree).
+TRIAL_WORLD = replace(WorldConfig(), solver_iterations=20)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything fixed across the trials of an experiment: world, robot, camera and trial configuration."""
+
+    trial: TrialConfig = TrialConfig()
+    robot: RobotConfig = RobotConfig()
+    camera: CameraConfig = CameraConfig()
+    world: WorldConfig = TRIAL_WORLD
+    ik: ikmod.IKConfig = field(default_factory=ikmod.IKConfig)
+
+
+class Scene:
+    """A built scene: a fresh world with the robot and the objects settled, the camera, and the frame it sees.
+
+    Build with :meth:`build`; ``frame`` carries the labels (``positives`` and ``grades``), the empty-table
+    ``background`` frame, ``object_ids`` (1-based index into ``objects``, 0 = none) and ``meta["seed"]``.
+    """
+
+    def __init__(self, world: World, robot: Panda, camera: EyeToHandCamera, objects: list[Primitive],
+                 bodies: list[int], setup: Setup, seed: int):
+        self.world, self.robot, self.camera = world, robot, camera
+        self.objects, self.bodies, self.setup, self.seed = objects, bodies, setup, seed
+        self.frame: Frame | None = None
+
+    @classmethod
+    def build(cls, spec: SceneSpec, setup: Setup = Setup()) -> Scene:
+        rng = np.random.default_rng(spec.seed)
+        world = create_world(setup.world)
+        robot = load_panda(world.client, setup.robot)
+        camera = EyeToHandCamera.from_config(setup.camera)
+        if setup.trial.calibration_error > 0:
+            camera = camera.with_calibration_error(rng, setup.trial.calibration_error)
+        poses = place(spec, rng)
+        scene = cls(world, robot, camera, list(spec.objects), [], setup, spec.seed)
+        background = scene._capture(labels=False)
+        for q, (x, y, yaw) in zip(spec.objects, poses, strict=True):
+            scene.bodies.append(spawn_primitive(world.client, q, (x, y), yaw))
+        world.step(int(setup.trial.settle_time / world.dt))
+        scene.frame = scene._capture(labels=True)
+        scene.frame.background = background
+        return scene
+
+    def remove(self, body: int) -> None:
+        """Take an object off the table (table clearing) and re-image the scene."""
+        i = self.bodies.index(body)
+        self.world.client.removeBody(body)
+        del self.bodies[i]
+        del self.objects[i]
+        background = self.frame.background if self.frame is not None else None
+        self.frame = self._capture(labels=True)
+        self.frame.background = background
+
+    def _capture(self, labels: bool) -> Frame:
+        rgb, depth, seg = self.camera.capture(self.world.client)
+        ids = np.zeros(seg.shape, np.int32)
+        positives, grades = [], []
+        for i, b in enumerate(self.bodies):
+            ids[seg == b] = i + 1
+            if labels:
+                c, g = primitive_labels(self.world.client, b, self.objects[i], self.camera,
+                                        self.robot.config.max_opening)
+                positives.append(c)
+                grades.append(g)
+        pos = np.concatenate(positives) if positives else np.zeros((0, 4, 2))
+        gr = np.concatenate(grades) if grades else np.zeros(0, int)
+        return Frame(rgb=rgb, depth=depth, K=self.camera.K, positives=pos, grades=gr, object_ids=ids,
+                     meta={"seed": self.seed, "image_id": f"trial-{self.seed}",
+                           "objects": [q.name for q in self.objects]})
+
+    def close(self) -> None:
+        self.world.close()
+
+
+def grasp_pose_world(frame: Frame, params: np.ndarray, camera: EyeToHandCamera,
+                     config: TrialConfig) -> tuple[np.ndarray, float]:
+    """The TCP world pose ``4×4`` of a rectangle (centre form) and the opening it asks for (m).
+
+    The pose of :func:`rectangle_to_pose` (camera frame) goes to the world through the believed extrinsics; the TCP
+    goes ``grasp_depth`` past the seen surface along the approach, but no lower than ``min_tcp_height`` above the
+    table. Raises :class:`grasplib.camera.DepthMissingError` when the rectangle holds no depth.
+    """
+    pose = rectangle_to_pose(params, frame.depth, frame.K)
+    R = gripper_rotation(camera.rotation_to_world(pose.rotation))
+    pos = camera.to_world(pose.position) + R[:, 2] * config.grasp_depth
+    pos[2] = max(pos[2], config.min_tcp_height)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, pos
+    return T, pose.width
+
+
+def _flip(T: np.ndarray) -> np.ndarray:
+    """The same parallel-jaw grasp turned half a turn about its approach axis."""
+    F = T.copy()
+    F[:3, 0], F[:3, 1] = -T[:3, 0], -T[:3, 1]
+    return F
+
+
+def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.Kinematics,
+            observer: Callable[[str, float], None] | None = None) -> dict:
+    """Run the robot part of a trial on a built scene for one rectangle ``(4, 2)``.
+
+    Returns a dict with ``reached``, ``grasped``, ``held``, ``failure``, ``detail``, ``target`` (body id or -1),
+    ``width``, ``ik_iterations``, ``sim_time``.
+    """
+    out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
+               ik_iterations=0, sim_time=0.0)
+    frame = scene.frame
+    params = rect.corners_to_centre(corners)[0]
+    # the object the rectangle's centre falls on (for the hold check and the per-object table)
+    u, v = int(round(params[0])), int(round(params[1]))
+    h, w = frame.shape
+    if 0 <= v < h and 0 <= u < w and frame.object_ids[v, u] > 0:
+        out["target"] = scene.bodies[frame.object_ids[v, u] - 1]
+    run = _Run(scene.world, scene.robot, kin, config, list(scene.bodies), observer)
+    try:
+        try:
+            T_grasp, width = grasp_pose_world(frame, params, scene.camera, config)
+        except DepthMissingError as e:
+            out.update(failure="no_depth", detail=str(e))
+            return out
+        out["width"] = width
+        # choose the half turn of the grasp that the wrist reaches with the smaller joint-7 rotation
+        n_app = max(1, int(round(config.pregrasp / config.approach_step)))
+        best = None
+        for T in (T_grasp, _flip(T_grasp)):
+            r = ikmod.solve(kin, T, scene.robot.joint_positions(), config.ik_method)
+            out["ik_iterations"] += r.iterations
+            if r.success and (best is None or abs(r.q[6] - scene.robot.config.rest[6]) <
+                              abs(best[1].q[6] - scene.robot.config.rest[6])):
+                best = (T, r)
+            elif best is None and not r.success:
+                last = r
+        if best is None:
+            kind = "unreachable" if last.failure_kind == "unreachable" else "ik_failure"
+            out.update(failure=kind, detail=f"grasp pose: {last.reason}")
+            return out
+        T_grasp, r_grasp = best
+        poses = _target_poses(T_grasp, config, n_app)
+        qs_rev, fail, detail, its = _solve_path(run, poses[::-1], r_grasp.q)  # from the grasp back out
+        out["ik_iterations"] += its
+        if fail:
+            out.update(failure=fail, detail=f"approach path: {detail}")
+            return out
+        qs = qs_rev[::-1]
+        # 1. to the pregrasp, gripper open
+        run.stage = "pregrasp"
+        scene.robot.command_gripper(scene.robot.config.max_opening)
+        res = run.move(qs[0], watch=run.bodies)
+        # 2. straight approach along the approach vector
+        if not res:
+            run.stage = "approach"
+            for q in qs[1:]:
+                res = run.move(q, watch=run.bodies, speed=0.25)
+                if res:
+                    break
+        if res:
+            out.update(failure="collision_on_approach" if res.startswith("collision") else "timeout",
+                       detail=f"{run.stage}: {res}")
+            return out
+        T_now = scene.robot.tcp_pose()
+        pe = float(np.linalg.norm(T_now[:3, 3] - T_grasp[:3, 3]))
+        oe = float(np.linalg.norm(ikmod.rotation_error(T_grasp[:3, :3], T_now[:3, :3])))
+        if pe > config.reach_position_tol or oe > config.reach_orientation_tol:
+            out.update(failure="timeout", detail=f"grasp pose missed by {pe * 1000:.1f} mm, {np.degrees(oe):.1f} deg")
+            return out
+        out["reached"] = True
+        # 3. close
+        run.stage = "close"
+        scene.robot.command_gripper(0.0)
+        run.hold_steps(config.close_time)
+        # 4. lift 20 cm straight up
+        run.stage = "lift"
+        target = out["target"]
+        z0 = {b: scene.world.client.getBasePositionAndOrientation(b)[0][2] for b in run.bodies}
+        lift_poses = []
+        n_lift = max(1, int(round(config.lift / config.approach_step)))
+        for k in range(1, n_lift + 1):
+            T = T_grasp.copy()
+            T[2, 3] += config.lift * k / n_lift
+            lift_poses.append(T)
+        qs_lift, fail, detail, its = _solve_path(run, lift_poses, scene.robot.joint_positions())
+        out["ik_iterations"] += its
+        if fail:
+            out.update(failure=fail, detail=f"lift path: {detail}")
+            return out
+        for q in qs_lift:
+            res = run.move(q, speed=0.25)
+            if res:
+                break
+        # 5. hold
+        run.stage = "hold"
+        lifted = _lifted(scene, run.bodies, z0, config)
+        opening = scene.robot.finger_opening()
+        if lifted and target not in lifted:
+            target = lifted[0]  # the grasp took a neighbour: judge what is in the hand
+        out["target"] = target
+        if not lifted:
+            out.update(failure="missed" if opening < config.min_opening else "slipped",
+                       detail=f"nothing rose with the gripper (finger opening {opening * 1000:.1f} mm)")
+            return out
+        out["grasped"] = True
+        for _ in range(int(round(config.hold / scene.world.dt / config.check_every))):
+            for _ in range(config.check_every):
+                run.step()
+            if target not in _lifted(scene, [target], z0, config):
+                out.update(failure="slipped", detail=f"dropped after {run.steps * scene.world.dt:.1f} s")
+                return out
+        out["held"] = True
+        return out
+    except Blowup as e:
+        out.update(failure="physics_blowup", detail=str(e))
+        return out
+    finally:
+        out["sim_time"] = run.steps * scene.world.dt
+        if observer is not None:
+            observer("end", run.steps * scene.world.dt)
+
+
+def _lifted(scene: Scene, bodies: list[int], z0: dict, config: TrialConfig) -> list[int]:
+    """Bodies risen at least ``held_fraction × lift`` above their height before the lift."""
+    return [b for b in bodies
+            if scene.world.client.getBasePositionAndOrientation(b)[0][2] - z0[b] >= config.held_fraction * config.lift]
+
+
+def run_trial(spec: SceneSpec, method: str, setup: Setup = Setup(), detector=None,
+              observer: Callable[[Scene, str, float], None] | None = None) -> TrialOutcome:
+    """One complete trial on a fresh scene: image → ``method``'s top rectangle → robot → outcome.
+
+    ``detector`` an already created (and fitted) detector, else ``create(method)``; ``observer(scene, stage, t)``
+    is called during the motion (e.g. a meshcat recorder).
+    """
+    scene = Scene.build(spec, setup)
+    kin = ikmod.Kinematics(setup.robot)
+    try:
+        return _trial_on(scene, method, setup, detector, kin, observer)
+    finally:
+        kin.close()
+        scene.close()
+
+
+def _trial_on(scene: Scene, method: str, setup: Setup, detector, kin, observer) -> TrialOutcome:
+    det = create(method) if detector is None else detector
+    dets = det.detect(scene.frame)
+    names_ = tuple(q.name for q in scene.objects)
+    if len(dets) == 0:
+        return TrialOutcome(scene.seed, method, names_, None, False, False, False, "no_detection",
+                            "the detector returned no rectangle", "", 0.0, 0, 0.0)
+    best = dets.best
+    # no labelled positive (an object wider than the gripper): no prediction can be correct
+    correct = bool(metrics.rectangle_metric(best, scene.frame.positives))
+    obs = None if observer is None else (lambda stage, t: observer(scene, stage, t))
+    r = execute(scene, best, setup.trial, kin, obs)
+    target = r["target"]
+    tname = scene.objects[scene.bodies.index(target)].name if target in scene.bodies else ""
+    return TrialOutcome(scene.seed, method, names_, correct, r["reached"], r["grasped"], r["held"], r["failure"],
+                        r["detail"], tname, float(r["width"]), int(r["ik_iterations"]), float(r["sim_time"]))
+
+
+# -- table clearing ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ClearingOutcome:
+    """Table clearing (Zhang 2019 Table 1's multi-object rows; Le 2010's desk cleaning): pick and remove until the
+    table is clear or ``max_consecutive_failures`` attempts in a row fail. ``attempts`` the trial outcomes in
+    order; ``cleared`` objects removed; ``n_objects`` at the start."""
+
+    seed: int
+    method: str
+    n_objects: int
+    cleared: int
+    attempts: tuple[TrialOutcome, ...]
+
+    @property
+    def grasp_success(self) -> float:
+        return metrics.rate([a.held for a in self.attempts])
+
+    @property
+    def percent_cleared(self) -> float:
+        return 100.0 * self.cleared / self.n_objects if self.n_objects else 0.0
+
+
+def clear_table(spec: SceneSpec, method: str, setup: Setup = Setup(), max_consecutive_failures: int = 3,
+                detector=None) -> ClearingOutcome:
+    """Clear a table scene: each attempt images the scene, grasps with ``method``'s top rectangle, and a held
+    object is removed; after each attempt the arm returns to rest. Attempts are capped at ``2 × objects + 3``."""
+    scene = Scene.build(spec, setup)
+    kin = ikmod.Kinematics(setup.robot)
+    n0 = len(spec.objects)
+    attempts: list[TrialOutcome] = []
+    fails = 0
+    det = create(method) if detector is None else detector
+    try:
+        while scene.bodies and fails < max_consecutive_failures and len(attempts) < 2 * n0 + 3:
+            scene.frame.meta["seed"] = spec.seed * 1000 + len(attempts)
+            o = _trial_on(scene, method, setup, det, kin, None)
+            attempts.append(o)
+            if o.held and o.target:
+                body = scene.bodies[[q.name for q in scene.objects].index(o.target)]
+                scene.robot.command_gripper(scene.robot.config.max_opening)
+                scene.world.client.removeBody(body)
+                i = scene.bodies.index(body)
+                del scene.bodies[i]
+                del scene.objects[i]
+                fails = 0
+            else:
+                fails += 1
+            scene.robot.reset()  # back to rest (teleport: the return motion is not part of the protocol)
+            scene.world.step(int(setup.trial.settle_time / scene.world.dt))
+            bg = scene.frame.background
+            scene.frame = scene._capture(labels=True)
+            scene.frame.background = bg
+    finally:
+        kin.close()
+        scene.close()
+    return ClearingOutcome(spec.seed, method, n0, n0 - len(scene.bodies), tuple(attempts))
+
+
+# -- experiments and the command line ----------------------------------------------------------------------------
+
+
+def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) -> list[SceneSpec]:
+    """``trials`` scenes per object, each with its own seed derived from ``seed`` (object-major order)."""
+    return [SceneSpec((q,), seed=seed * 100_000 + i * 1000 + k) for i, q in enumerate(objects)
+            for k in range(trials)]
+
+
+def summarise(outcomes: list[TrialOutcome]) -> dict:
+    """Rates of each stage (Jiang Table II), per-object rows and failure counts (sorted keys, 4 decimals)."""
+
+    def stage_rates(rows: list[TrialOutcome]) -> dict:
+        preds = [o.prediction_correct for o in rows if o.prediction_correct is not None]
+        return {"trials": len(rows),
+                "prediction_correct": round(metrics.rate(preds), 4) if preds else None,
+                "reaching_success": round(metrics.rate([o.reached for o in rows]), 4),
+                "grasp_hold_success": round(metrics.rate([o.held for o in rows]), 4)}
+
+    per_object: dict[str, list[TrialOutcome]] = {}
+    for o in outcomes:
+        per_object.setdefault(" + ".join(o.objects), []).append(o)
+    held = sum(o.held for o in outcomes)
+    lo, hi = metrics.wilson_interval(held, len(outcomes))
+    return {
+        **stage_rates(outcomes),
+        "grasp_hold_wilson95": [round(lo, 4), round(hi, 4)],
+        "failures": dict(sorted(Counter(o.failure for o in outcomes if o.failure).items())),
+        "per_object": {k: {**stage_rates(v), "failures": dict(sorted(Counter(o.failure for o in v
+                                                                               if o.failure).items()))}
+                       for k, v in sorted(per_object.items())},
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--method", required=True, help="a registered detector name (see --list)")
+    parser.add_argument("--objects", default="primitives",
+                        help="the objects of the single-object trials: 'primitives' (all 12), 'graspable' (the 10 "
+                             "narrower than the gripper) or comma-separated primitive names")
+    parser.add_argument("--trials", type=int, default=10, help="trials per object (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="experiment seed (default 0)")
+    parser.add_argument("--clear", type=int, default=0, metavar="N",
+                        help="instead: table clearing of N objects, --trials scenes")
+    parser.add_argument("--ik", default="jacobian", choices=["jacobian", "builtin"], help="IK solver")
+    parser.add_argument("--calibration-error", type=float, default=0.0, help="camera calibration error (m)")
+    parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
+    parser.add_argument("--rows", action="store_true", help="also print every trial's outcome")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import UserError
+
+    if args.method not in names():
+        raise UserError(f"unknown method {args.method!r}; registered: {', '.join(names())}")
+    if args.trials < 1:
+        raise UserError(f"--trials must be at least 1, got {args.trials}")
+    setup = Setup(trial=replace(TrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
+                                hold=args.hold))
+    if args.objects == "primitives":
+        objects = PRIMITIVES
+    elif args.objects == "graspable":
+        objects = PRIMITIVES[:-2]
+    else:
+        try:
+            objects = tuple(primitive(n.strip()) for n in args.objects.split(","))
+        except KeyError as e:
+            raise UserError(f"--objects {args.objects!r}: {e.args[0]}") from None
+    report: dict = {"method": args.method, "objects": args.objects, "seed": args.seed, "ik": args.ik,
+                    "calibration_error": args.calibration_error, "hold_s": args.hold,
+                    "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
+                                "labels: geometric antipodal rectangles of the primitives"}
+    if args.clear:
+        pool = [q for q in PRIMITIVES[:-2]]
+        outs = []
+        for k in range(args.trials):
+            rng = np.random.default_rng([args.seed, k])
+            objs = tuple(pool[i] for i in rng.choice(len(pool), size=args.clear, replace=False))
+            spec = SceneSpec(objs, seed=args.seed * 1000 + k, spread=0.16)
+            outs.append(clear_table(spec, args.method, setup))
+        report["clearing"] = {
+            "n_objects": args.clear, "scenes": len(outs),
+            "grasp_success": round(metrics.rate([a.held for o in outs for a in o.attempts]), 4),
+            "percent_cleared": round(float(np.mean([o.percent_cleared for o in outs])), 2),
+            "attempts": sum(len(o.attempts) for o in outs),
+            "failures": dict(sorted(Counter(a.failure for o in outs for a in o.attempts if a.failure).items())),
+        }
+    else:
+        outs = [run_trial(s, args.method, setup) for s in single_object_specs(objects, args.trials, args.seed)]
+        report.update(summarise(outs))
+        if args.rows:
+            report["rows"] = [o.to_dict() for o in outs]
+    json.dump(report, sys.stdout, sort_keys=True)
+    sys.stdout.write("\n")
+    return 0

@@ -1,0 +1,155 @@
+"""Robot trials (issue #5): constructed positive and negative cases, failure reasons, determinism, baselines.
+
+Trials here hold for 2 simulated seconds instead of Jiang's 30 to keep the suite fast; the protocol is otherwise
+the full one (pregrasp 10 cm, straight approach, close, lift 20 cm).
+"""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from grasplib import rectangles as rect
+from grasplib.baselines import CentroidAxis, Oracle, RandomCandidate, object_mask
+from grasplib.camera import KINECT_V1
+from grasplib.cli import main
+from grasplib.detectors import create, names
+from grasplib.frame import Frame
+from grasplib.sim import trials as T
+
+FAST = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=2.0))
+
+
+@pytest.mark.parametrize("method", ["oracle", "centroid-axis"])
+def test_a_graspable_box_is_picked_and_held(method):
+    o = T.run_trial(T.SceneSpec((T.primitive("small box"),), seed=5), method, FAST)
+    assert (o.prediction_correct, o.reached, o.grasped, o.held, o.failure) == (True, True, True, True, ""), o
+    assert o.target == "small box" and 0.04 < o.width <= 0.09
+
+
+def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
+    spec = T.SceneSpec((T.primitive("wide box"),), seed=5)
+    o = T.run_trial(spec, "centroid-axis", FAST)
+    assert o.width > 0.08  # the rectangle asks for more than the gripper's 8 cm
+    assert not o.reached and not o.held and o.failure == "collision_on_approach", o
+    assert o.prediction_correct is False  # no graspable label exists
+    # the oracle has no positive label to offer: no detection, not a crash
+    assert T.run_trial(spec, "oracle", FAST).failure == "no_detection"
+
+
+def test_same_seed_twice_gives_identical_outcomes():
+    spec = T.SceneSpec((T.primitive("marker"),), seed=17)
+    a = T.run_trial(spec, "random-candidate", FAST).to_dict()
+    b = T.run_trial(spec, "random-candidate", FAST).to_dict()
+    assert a == b
+    c = T.run_trial(replace(spec, seed=18), "random-candidate", FAST).to_dict()
+    assert c != a  # another seed places the object elsewhere
+
+
+def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
+    scene = T.Scene.build(T.SceneSpec((T.primitive("cube"),), seed=2), FAST)
+    kin = T.ikmod.Kinematics(FAST.robot)
+    try:
+        body = scene.bodies[0]
+
+        def kick(stage, t):  # a diverging simulation: the object suddenly flies off
+            if stage == "approach":
+                scene.world.client.resetBaseVelocity(body, [500.0, 0.0, 0.0])
+
+        best = create("oracle").detect(scene.frame).best
+        r = T.execute(scene, best, FAST.trial, kin, observer=kick)
+    finally:
+        kin.close()
+        scene.close()
+    assert r["failure"] == "physics_blowup" and not r["held"]
+
+
+def test_unreachable_grasp_is_reported():
+    far = replace(T.Setup(), robot=replace(T.Setup().robot, base_position=(-1.6, 0.0, 0.0)),
+                  trial=FAST.trial)
+    o = T.run_trial(T.SceneSpec((T.primitive("cube"),), seed=1), "oracle", far)
+    assert o.failure == "unreachable" and "reach" in o.detail and not o.reached
+
+
+def test_table_clearing_removes_held_objects():
+    spec = T.SceneSpec((T.primitive("cube"), T.primitive("marker")), seed=3, spread=0.12)
+    res = T.clear_table(spec, "oracle", FAST)
+    assert res.n_objects == 2 and len(res.attempts) >= res.cleared
+    assert res.cleared == sum(a.held for a in res.attempts)
+    assert res.cleared >= 1 and res.percent_cleared == 100.0 * res.cleared / 2
+
+
+def test_labels_of_primitives_span_the_narrow_side():
+    scene = T.Scene.build(T.SceneSpec((T.primitive("long block"),), seed=4), FAST)
+    try:
+        f = scene.frame
+        assert len(f.positives) == 3 and list(f.grades) == [2, 1, 1]  # across the 3 cm side only
+        params = rect.corners_to_centre(f.positives)
+        assert np.all(params[:, 3] < 0.08 * KINECT_V1.fx / 0.6)  # opening < 8 cm at ≥ 0.6 m
+        assert 1 in np.unique(f.object_ids) and f.background is not None
+    finally:
+        scene.close()
+
+
+def _synthetic_frame(theta: float, length: float = 80, width: float = 24) -> Frame:
+    """A flat table at 0.7 m with one raised rectangular object whose long side is at angle ``theta``."""
+    depth = np.full((120, 160), 0.7, np.float32)
+    yy, xx = np.mgrid[:120, :160]
+    dx, dy = xx - 80.0, yy - 60.0
+    along = dx * np.cos(theta) + dy * np.sin(theta)
+    across = -dx * np.sin(theta) + dy * np.cos(theta)
+    obj = (np.abs(along) <= length / 2) & (np.abs(across) <= width / 2)
+    obj_depth = depth.copy()
+    obj_depth[obj] = 0.65
+    rgb = np.zeros((120, 160, 3), np.uint8)
+    bg = Frame(rgb=rgb, depth=depth, K=KINECT_V1)
+    return Frame(rgb=rgb, depth=obj_depth, K=KINECT_V1, background=bg, meta={"seed": 1})
+
+
+@pytest.mark.parametrize("theta", [0.0, 0.5, -1.0, 1.4])
+def test_centroid_axis_closes_across_the_minor_axis(theta):
+    f = _synthetic_frame(theta)
+    best = rect.corners_to_centre(CentroidAxis().detect(f).best)[0]
+    assert np.hypot(best[0] - 80, best[1] - 60) < 1.0
+    closing_expected = rect.wrap_angle(theta + np.pi / 2)
+    assert rect.angle_difference(best[2], closing_expected) < np.radians(3)
+    assert 24 < best[3] < 24 * 1.25 + 8 + 3  # the object's width plus the stated margin
+
+
+def test_background_subtraction_mask_and_random_candidates_lie_on_the_object():
+    f = _synthetic_frame(0.3)
+    mask = object_mask(f)
+    assert abs(int(mask.sum()) - 80 * 24) < 120
+    d = RandomCandidate(random_state=3).detect(f)
+    assert len(d) == 20 and np.all(np.diff(d.scores) <= 0)
+    centres = rect.corners_to_centre(d.corners)[:, :2].round().astype(int)
+    assert mask[centres[:, 1], centres[:, 0]].all()
+    again = RandomCandidate(random_state=3).detect(f)
+    np.testing.assert_array_equal(d.corners, again.corners)
+
+
+def test_oracle_returns_the_best_graded_label():
+    f = _synthetic_frame(0.0)
+    labels = rect.centre_to_corners(np.array([[10, 10, 0, 20, 8], [80, 60, 1.5, 30, 12], [40, 40, 0, 20, 8]]))
+    f.positives, f.grades = labels, np.array([1, 2, 1])
+    d = Oracle().detect(f)
+    np.testing.assert_array_equal(d.best, labels[1])
+    assert list(d.scores) == [2, 1, 1]
+
+
+def test_baselines_are_registered():
+    assert {"random-candidate", "centroid-axis", "oracle"} <= set(names())
+
+
+def test_trials_command_prints_one_sorted_json_object(capsys):
+    rc = main(["trials", "--method", "centroid-axis", "--objects", "cube", "--trials", "2", "--seed", "1",
+               "--hold", "1"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    report = json.loads(out)
+    assert list(report) == sorted(report)
+    assert report["trials"] == 2 and set(report["per_object"]) == {"cube"}
+    for k in ("prediction_correct", "reaching_success", "grasp_hold_success", "failures"):
+        assert k in report
+    assert main(["trials", "--method", "nope", "--trials", "1"]) == 2
