@@ -43,14 +43,15 @@ class Camera:
 
     def projection_matrix(self) -> list[float]:
         """OpenGL projection (column-major 16 floats) equivalent to the pinhole ``K`` with pixel centres at
-        integers: pixel ``u`` spans NDC ``[2u/W - 1, 2(u+1)/W - 1]``."""
+        integers, as TinyRenderer rasterises it (measured: it samples at window-pixel corners, so the principal
+        point is shifted by half a pixel here; ``tests/test_sim_render.py`` pins the result to < 0.3 px)."""
         K, n, f = self.K, self.near, self.far
         W, H = K.width, K.height
         P = np.zeros((4, 4))
         P[0, 0] = 2 * K.fx / W
-        P[0, 2] = 1 - 2 * (K.cx + 0.5) / W
+        P[0, 2] = 1 - 2 * K.cx / W  # TinyRenderer samples at window-pixel corners: half a pixel folded in
         P[1, 1] = 2 * K.fy / H
-        P[1, 2] = 2 * (K.cy + 0.5) / H - 1
+        P[1, 2] = 2 * (K.cy + 1.0) / H - 1
         P[2, 2] = -(f + n) / (f - n)
         P[2, 3] = -2 * f * n / (f - n)
         P[3, 2] = -1.0

@@ -178,7 +178,13 @@ def sample_scene(scene_id: str, kind: str, seed: int, object_ids: list[str], cat
             spec = specs[oid]
             radius = float(np.linalg.norm(spec.size)) / 2
             pos = [rng.uniform(-spread, spread), rng.uniform(-spread, spread), top + radius + config.drop_gap]
-            body = objs.spawn(world.client, spec, pos, _random_quat(rng))
+            quat = _random_quat(rng)
+            body = objs.spawn(world.client, spec, pos, quat)
+            # meshes need not be centred on their base frame: put the AABB's bottom centre where it was meant to be
+            lo, hi = (np.array(v) for v in world.client.getAABB(body))
+            shift = np.array([pos[0] - (lo[0] + hi[0]) / 2, pos[1] - (lo[1] + hi[1]) / 2,
+                              top + config.drop_gap - lo[2]])
+            world.client.resetBasePositionAndOrientation(body, (np.array(pos) + shift).tolist(), quat.tolist())
             bodies.append(body)
             _, n = world.settle(bodies, SettleConfig(max_steps=480))
             steps += n

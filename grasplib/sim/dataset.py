@@ -1,0 +1,382 @@
+"""``python -m grasplib dataset …``: build, export and check the physics-labelled simulated dataset (issue #3).
+
+``build`` samples and settles scenes, renders them, samples candidate rectangles and labels every one by gripper
+trials (:mod:`grasplib.sim.labelling`), writing one gzipped JSON file per scene under ``OUT/scenes/`` — the scene
+definition (settled poses, camera, lighting, background) and every candidate with its trial outcomes and grade.
+That is the compact, expensive part, committed under ``data/sim/``. A build is resumable: each scene file is
+written atomically when its scene is done, and a restarted build skips the files that exist, so a killed build
+ends with exactly the same files (same seed → byte-identical files; gzip without a timestamp). It runs on local
+processes (``--workers``) or on a Dask ``distributed`` cluster (``--scheduler ADDR``); the workers return the file
+bytes and the client writes them.
+
+``export`` regenerates the images deterministically from the scene files and writes them in Cornell layout with
+:func:`grasplib.datasets.cornell.write_frame` (positives: grade ≥ 1; negatives: candidates that never succeeded),
+plus side files ``NN/pcdNNNNsim.npz`` (ideal depth, object ids, background depth) and ``NN/pcdNNNNsim.json``
+(grades, every candidate's outcomes, camera, object poses). ``check`` re-executes stored positives and negatives
+under fresh perturbations (the label quality check of the notebook).
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import io
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from .. import paths
+
+DEFAULT_OUT = paths.DATA / "sim"
+EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
+FORMAT = 1
+
+
+@dataclass(frozen=True)
+class BuildPlan:
+    """What a build makes: ``single`` single-object scenes and ``clutter`` scenes of 2–8 objects from ``seed``;
+    candidate counts per object; ``rounds`` of extra candidates when an image lacks ``min_positives`` Good or
+    ``min_negatives`` never-succeeding rectangles; ``clutter_test_share`` of clutter scenes made of test objects."""
+
+    seed: int = 3
+    single: int = 320
+    clutter: int = 80
+    antipodal: int = 12
+    random: int = 8
+    clutter_antipodal: int = 5
+    clutter_random: int = 3
+    rounds: int = 3
+    min_positives: int = 3
+    min_negatives: int = 5
+    clutter_test_share: float = 0.3
+    format: int = FORMAT
+
+    def compatible(self, other: BuildPlan) -> bool:
+        """Two plans produce the same files for the scenes they share (sizes may differ)."""
+        return replace(self, single=0, clutter=0) == replace(other, single=0, clutter=0)
+
+
+def _scene_seed(seed: int, kind: str, index: int, attempt: int) -> int:
+    return int(np.random.SeedSequence([seed, 0 if kind == "single" else 1, index, attempt]).generate_state(1)[0])
+
+
+def scene_name(kind: str, index: int) -> str:
+    return f"{kind}_{index:04d}"
+
+
+def scene_objects(plan: BuildPlan, kind: str, index: int, catalogue) -> list[str]:
+    """The catalogue ids in a scene: single scenes walk a seeded permutation of the catalogue (every object
+    appears about equally often); a clutter scene draws 2–8 distinct objects of one split."""
+    ids = [s.id for s in catalogue]
+    if kind == "single":
+        perm = np.random.default_rng([plan.seed, 7]).permutation(len(ids))
+        return [ids[perm[index % len(ids)]]]
+    rng = np.random.default_rng([plan.seed, 11, index])
+    split = "test" if rng.random() < plan.clutter_test_share else "train"
+    pool = [s.id for s in catalogue if s.split == split]
+    n = int(rng.integers(2, 9))
+    return sorted(rng.choice(pool, size=min(n, len(pool)), replace=False).tolist())
+
+
+def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
+    """Sample, settle, render and label one scene; returns its JSON-able record (deterministic in the plan)."""
+    from . import labelling as lab
+    from . import objects as objs
+    from . import scene as sc
+
+    catalogue = objs.load_catalogue()
+    specs = objs.by_id(catalogue)
+    ids = scene_objects(plan, kind, index, catalogue)
+    name = scene_name(kind, index)
+    failures = []
+    for attempt in range(20):
+        seed = _scene_seed(plan.seed, kind, index, attempt)
+        try:
+            spec = sc.sample_scene(name, kind, seed, ids, catalogue)
+            break
+        except RuntimeError as e:
+            failures.append(str(e))
+    else:
+        raise RuntimeError(f"scene {name}: 20 drops failed; last: {failures[-1]}")
+    spec.meta["drop_failures"] = len(failures)
+    frame, world, bodies = sc.render_frame(spec, catalogue)
+    try:
+        camera, ideal = frame.meta["camera"], frame.meta["ideal_depth"]
+        per = (plan.antipodal, plan.random) if kind == "single" else (plan.clutter_antipodal, plan.clutter_random)
+        cconf = lab.CandidateConfig(antipodal_per_object=per[0], random_per_object=per[1])
+        labeller = lab.Labeller(world, bodies, camera, ideal)
+        candidates: list[dict] = []
+        rounds = 0
+        while rounds < plan.rounds:
+            rng = np.random.default_rng([spec.noise_seed, 101, rounds])
+            new = lab.sample_candidates(ideal, frame.object_ids, frame.K, rng, cconf)
+            rounds += 1
+            for c in new:
+                c["round"] = rounds - 1
+                candidates.append(labeller.label(c, spec.noise_seed, len(candidates)))
+            pos = sum(c["grade"] >= 1 for c in candidates)
+            neg = sum(c["rate"] == 0 and len(c["outcomes"]) > 0 for c in candidates)
+            if (pos >= plan.min_positives and neg >= plan.min_negatives) or not new:
+                break
+        visible = [int((frame.object_ids == i + 1).sum()) for i in range(len(bodies))]
+    finally:
+        world.close()
+    pos = sum(c["grade"] >= 1 for c in candidates)
+    neg = sum(c["rate"] == 0 and len(c["outcomes"]) > 0 for c in candidates)
+    return {"format": FORMAT, "name": name, "kind": kind, "index": index,
+            "split": sorted({specs[i].split for i in ids})[0],
+            "objects": [{"id": i, "name": specs[i].name, "category": specs[i].category, "pixels": v}
+                        for i, v in zip([o["id"] for o in spec.objects], visible, strict=True)],
+            "scene": spec.to_dict(), "candidates": candidates, "rounds": rounds,
+            "trials": labeller.trials_run, "positives": pos, "negatives": neg,
+            "meets_quota": bool(pos >= plan.min_positives and neg >= plan.min_negatives),
+            "config": lab.config_dict()}
+
+
+def encode(record: dict) -> bytes:
+    """Gzipped JSON with sorted keys and no timestamp: the same record gives the same bytes."""
+    raw = json.dumps(record, sort_keys=True, separators=(",", ":")).encode()
+    return gzip.compress(raw, compresslevel=9, mtime=0)
+
+
+def decode(path: Path) -> dict:
+    try:
+        return json.loads(gzip.decompress(Path(path).read_bytes()))
+    except (OSError, ValueError) as e:
+        raise ValueError(f"{paths.relative(path)}: not a readable scene file ({e})") from e
+
+
+def _task(plan_dict: dict, kind: str, index: int) -> tuple[str, bytes]:
+    plan = BuildPlan(**plan_dict)
+    return scene_name(kind, index), encode(label_scene(plan, kind, index))
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def jobs(plan: BuildPlan) -> list[tuple[str, int]]:
+    return [("single", i) for i in range(plan.single)] + [("clutter", i) for i in range(plan.clutter)]
+
+
+def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler: str | None = None,
+          progress: bool = True) -> dict:
+    """Build or extend the dataset under ``out`` (see the module docstring). Returns counts."""
+    from tqdm import tqdm
+
+    from ..cli import UserError
+
+    out = Path(out)
+    (out / "scenes").mkdir(parents=True, exist_ok=True)
+    plan_file = out / "plan.json"
+    if plan_file.is_file():
+        old = BuildPlan(**json.loads(plan_file.read_text()))
+        if not old.compatible(plan):
+            raise UserError(f"{paths.relative(plan_file)} was built with {old}; this build asks for {plan}: "
+                            "use another --out or the same parameters")
+    _atomic_write(plan_file, (json.dumps(asdict(plan), sort_keys=True, indent=1) + "\n").encode())
+    todo = [(k, i) for k, i in jobs(plan) if not (out / "scenes" / f"{scene_name(k, i)}.json.gz").is_file()]
+    done = len(jobs(plan)) - len(todo)
+    bar = tqdm(total=len(jobs(plan)), initial=done, disable=not progress, unit="scene", desc="labelling")
+    pd = asdict(plan)
+    written = 0
+    try:
+        if scheduler:
+            from distributed import Client
+            from distributed import as_completed as dask_completed
+
+            with Client(scheduler) as client:
+                futures = [client.submit(_task, pd, k, i, pure=False, key=f"grasplib-{scene_name(k, i)}-{plan.seed}")
+                           for k, i in todo]
+                for fut in dask_completed(futures):
+                    name, data = fut.result()
+                    _atomic_write(out / "scenes" / f"{name}.json.gz", data)
+                    written += 1
+                    bar.update()
+        elif workers <= 1:
+            for k, i in todo:
+                name, data = _task(pd, k, i)
+                _atomic_write(out / "scenes" / f"{name}.json.gz", data)
+                written += 1
+                bar.update()
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as ex:
+                futures = [ex.submit(_task, pd, k, i) for k, i in todo]
+                for fut in as_completed(futures):
+                    name, data = fut.result()
+                    _atomic_write(out / "scenes" / f"{name}.json.gz", data)
+                    written += 1
+                    bar.update()
+    finally:
+        bar.close()
+    return {"scenes": len(jobs(plan)), "written": written, "already_done": done}
+
+
+def load_records(root: Path = DEFAULT_OUT, kind: str | None = None) -> list[dict]:
+    """Every scene record under ``root/scenes`` (sorted by name), optionally only one ``kind``."""
+    files = sorted((Path(root) / "scenes").glob("*.json.gz"))
+    recs = [decode(f) for f in files]
+    return [r for r in recs if kind is None or r["kind"] == kind]
+
+
+def positives_negatives(record: dict) -> tuple[list[dict], list[dict]]:
+    """The record's Cornell positives (grade ≥ 1) and negatives (tried, never succeeded)."""
+    pos = [c for c in record["candidates"] if c["grade"] >= 1]
+    neg = [c for c in record["candidates"] if c["rate"] == 0 and len(c["outcomes"]) > 0]
+    return pos, neg
+
+
+def record_frame(record: dict):
+    """Re-render a record's scene (deterministic) → :class:`~grasplib.frame.Frame` with its labels: positives,
+    negatives (corners), ``grades`` per positive, and ``meta["candidates"]`` (every tried candidate)."""
+    from .. import rectangles as rect
+    from . import objects as objs
+    from . import scene as sc
+
+    catalogue = objs.load_catalogue()
+    frame, world, _ = sc.render_frame(sc.SceneSpec.from_dict(record["scene"]), catalogue)
+    world.close()
+    pos, neg = positives_negatives(record)
+    frame.positives = rect.centre_to_corners(np.array([c["rect"] for c in pos]).reshape(-1, 5))
+    frame.negatives = rect.centre_to_corners(np.array([c["rect"] for c in neg]).reshape(-1, 5))
+    frame.grades = np.array([c["grade"] for c in pos], dtype=np.int64)
+    frame.meta.update(candidates=record["candidates"], split=record["split"], kind=record["kind"],
+                      object_name="+".join(o["name"] for o in record["objects"]))
+    return frame
+
+
+def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None = None, progress: bool = True,
+           point_cloud: bool = True) -> dict:
+    """Export every record (that meets its label quota) in Cornell layout under ``out``; image ids in record
+    order (single scenes first, then clutter). Returns counts, skipped scenes listed."""
+    from tqdm import tqdm
+
+    from ..datasets import cornell
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    records = load_records(root, kind)
+    records.sort(key=lambda r: (r["kind"] != "single", r["index"]))
+    rows, skipped = [], []
+    image_id = 0
+    for rec in tqdm(records, disable=not progress, unit="image", desc="export"):
+        if not rec["meets_quota"]:
+            skipped.append(rec["name"])
+            continue
+        frame = record_frame(rec)
+        bg = f"pcdb_{image_id:04d}"
+        frame.meta["background"] = bg
+        written = cornell.write_frame(out, frame, image_id, point_cloud=point_cloud)
+        stem = written["rgb"].with_name(written["rgb"].name[: -len("r.png")])
+        buf = io.BytesIO()
+        np.savez_compressed(buf, ideal_depth=frame.meta["ideal_depth"], object_ids=frame.object_ids,
+                            background_depth=frame.background.depth,
+                            background_ideal_depth=frame.background.meta["ideal_depth"])
+        _atomic_write(Path(f"{stem}sim.npz"), buf.getvalue())
+        side = {"name": rec["name"], "kind": rec["kind"], "split": rec["split"], "objects": rec["objects"],
+                "grades": frame.grades.tolist(), "candidates": rec["candidates"],
+                "camera": rec["scene"]["camera"], "poses": rec["scene"]["objects"]}
+        _atomic_write(Path(f"{stem}sim.json"), (json.dumps(side, sort_keys=True) + "\n").encode())
+        name = "+".join(o["name"] for o in rec["objects"])
+        rows.append((image_id, rec["objects"][0]["id"] if rec["kind"] == "single" else rec["name"], name, bg))
+        image_id += 1
+    cornell.write_index(out, rows)
+    return {"exported": image_id, "skipped_below_quota": skipped, "out": paths.relative(out)}
+
+
+def quality_check(records: list[dict], tries: int = 5, seed: int = 1, max_per_image: int = 3,
+                  progress: bool = False) -> dict:
+    """Re-execute up to ``max_per_image`` positives and negatives of each record ``tries`` times under fresh
+    perturbations (generator ``[seed, 5000 + candidate index]``). Returns success counts of both."""
+    from tqdm import tqdm
+
+    from . import labelling as lab
+    from . import objects as objs
+    from . import scene as sc
+
+    catalogue = objs.load_catalogue()
+    tally = {"positive": [0, 0], "negative": [0, 0]}
+    per_grade: dict[int, list[int]] = {}
+    for rec in tqdm(records, disable=not progress, unit="image", desc="check"):
+        spec = sc.SceneSpec.from_dict(rec["scene"])
+        frame, world, bodies = sc.render_frame(spec, catalogue)
+        try:
+            labeller = lab.Labeller(world, bodies, frame.meta["camera"], frame.meta["ideal_depth"])
+            for role, chosen in zip(("positive", "negative"), positives_negatives(rec), strict=True):
+                for c in chosen[:max_per_image]:
+                    idx = rec["candidates"].index(c)
+                    r = labeller.label(c, seed, 5000 + idx, tries=tries)
+                    tally[role][0] += sum(r["outcomes"])
+                    tally[role][1] += len(r["outcomes"])
+                    if role == "positive":
+                        g = per_grade.setdefault(int(c["grade"]), [0, 0])
+                        g[0] += sum(r["outcomes"])
+                        g[1] += len(r["outcomes"])
+        finally:
+            world.close()
+    return {"positive_successes": tally["positive"][0], "positive_trials": tally["positive"][1],
+            "negative_successes": tally["negative"][0], "negative_trials": tally["negative"][1],
+            "positive_by_grade": {str(k): v for k, v in sorted(per_grade.items())},
+            "images": len(records), "tries": tries, "seed": seed, "max_per_image": max_per_image}
+
+
+# ------------------------------------------------------------------------------------------------------------ CLI
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="action", required=True, metavar="ACTION")
+    b = sub.add_parser("build", help="build or extend the labelled scenes (resumable)")
+    b.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder (default data/sim)")
+    d = BuildPlan()
+    b.add_argument("--single", type=int, default=d.single, help="number of single-object scenes")
+    b.add_argument("--clutter", type=int, default=d.clutter, help="number of clutter scenes (2–8 objects)")
+    b.add_argument("--seed", type=int, default=d.seed)
+    b.add_argument("--antipodal", type=int, default=d.antipodal, help="antipodal candidates per object (single)")
+    b.add_argument("--random", type=int, default=d.random, help="random candidates per object (single)")
+    b.add_argument("--clutter-antipodal", type=int, default=d.clutter_antipodal)
+    b.add_argument("--clutter-random", type=int, default=d.clutter_random)
+    b.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: all cores)")
+    b.add_argument("--scheduler", default=None, help="Dask distributed scheduler address (tcp://host:port)")
+    b.add_argument("--no-progress", action="store_true")
+    e = sub.add_parser("export", help="render the scenes and write them in Cornell layout")
+    e.add_argument("--from", dest="source", type=Path, default=DEFAULT_OUT)
+    e.add_argument("--out", type=Path, default=EXPORT_ROOT)
+    e.add_argument("--kind", choices=("single", "clutter"), default=None)
+    e.add_argument("--no-point-cloud", action="store_true")
+    c = sub.add_parser("check", help="label quality check: re-execute positives and negatives")
+    c.add_argument("--from", dest="source", type=Path, default=DEFAULT_OUT)
+    c.add_argument("--images", type=int, default=40, help="first N single-object scenes")
+    c.add_argument("--tries", type=int, default=5)
+    c.add_argument("--seed", type=int, default=1)
+    c.add_argument("--out", type=Path, default=None, help="write the result JSON here")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import UserError
+
+    if args.action == "build":
+        for flag in ("single", "clutter", "antipodal", "random", "workers"):
+            if getattr(args, flag) < 0:
+                raise UserError(f"--{flag} must be >= 0, got {getattr(args, flag)}")
+        plan = BuildPlan(seed=args.seed, single=args.single, clutter=args.clutter, antipodal=args.antipodal,
+                         random=args.random, clutter_antipodal=args.clutter_antipodal,
+                         clutter_random=args.clutter_random)
+        result = build(plan, args.out, workers=args.workers, scheduler=args.scheduler,
+                       progress=not args.no_progress)
+    elif args.action == "export":
+        if not (args.source / "scenes").is_dir():
+            raise UserError(f"{paths.relative(args.source)} holds no scenes/ folder: run `dataset build` first")
+        result = export(args.source, args.out, args.kind, point_cloud=not args.no_point_cloud)
+    else:
+        recs = load_records(args.source, "single")[: args.images]
+        if not recs:
+            raise UserError(f"no single-object scenes under {paths.relative(args.source)}")
+        result = quality_check(recs, tries=args.tries, seed=args.seed, progress=True)
+        if args.out:
+            _atomic_write(Path(args.out), (json.dumps(result, sort_keys=True, indent=1) + "\n").encode())
+    print(json.dumps(result, sort_keys=True))
+    return 0

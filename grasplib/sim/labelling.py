@@ -1,0 +1,458 @@
+"""Labels by physics: candidate rectangles, free-floating parallel-jaw gripper trials, and grades (issue #3).
+
+Candidates (:func:`sample_candidates`) cover every visible object: *antipodal* pairs — two points where a line
+through the object meets a depth edge (or the object's silhouette) with edge normals within ``antipodal_deg`` of
+the line, the rectangle spanning them plus a margin — and *random* rectangles centred on the object's mask with a
+random angle and width. Each candidate is lifted to a 7-D gripper pose by :func:`grasplib.camera.rectangle_to_pose`
+(approach along the optical axis, Jiang 2011 §III) on the ideal depth, then executed (:func:`run_trial`) with a
+gripper of three boxes (palm and two prismatic fingers) held by a fixed constraint: start ``pregrasp`` back along
+the approach, move in, close with a bounded force, lift ``lift`` straight up, shake, hold; success means an object
+is still between the fingers above the table. Each candidate is tried under fresh small perturbations of its pose
+(:class:`TrialConfig`), stopping once its grade is decided, and the success rate gives Le 2010's grade:
+``2`` Very Good (all ``max_tries`` succeed), ``1`` Good (at least ``good_successes``), ``0`` Bad; a Bad candidate
+with no success at all is a Cornell *negative*.
+
+Objects are reset between trials with ``saveState`` / ``restoreState``; the world is never rebuilt per trial.
+Everything is deterministic for a seed: each candidate's perturbations come from its own generator
+``default_rng([seed, index])``, independent of the order or the worker it runs on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+import pybullet as p
+
+from .. import camera as cam
+from .. import rectangles as rect
+from .objects import MAX_OPENING
+from .render import Camera
+from .world import World
+
+REASONS = ("ok", "pregrasp_collision", "no_contact", "dropped_in_lift", "dropped_in_shake", "no_depth")
+
+
+@dataclass(frozen=True)
+class GripperConfig:
+    """The box gripper (metres, kilograms, newtons). Gripper frame: ``x`` closing, ``y`` along the plates,
+    ``z`` approach (palm → fingertips). The TCP sits ``tcp_from_tip`` above the fingertips."""
+
+    max_opening: float = MAX_OPENING
+    finger_thickness: float = 0.01
+    jaw: float = 0.025
+    finger_length: float = 0.05
+    palm_thickness: float = 0.02
+    palm_mass: float = 0.3
+    finger_mass: float = 0.05
+    finger_force: float = 40.0
+    finger_speed: float = 0.25
+    finger_friction: float = 1.2
+    tcp_from_tip: float = 0.01
+    hold_force: float = 400.0
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """One grasp trial (durations in seconds, lengths in metres, angles in degrees) and the grading rule.
+
+    ``dwell_time`` a pause at the grasp pose before closing (the constraint lags its moving target);
+    ``grasp_depth`` how far past the seen surface the TCP goes (kept so the fingertips stay ``table_clearance``
+    above the table); ``shake_amplitude`` / ``shake_angle`` / ``shake_frequency`` the shake; ``held_height`` how
+    far an object must have risen to count as held. Perturbations per try: ``sigma_position`` in the plane normal
+    to the approach, ``sigma_depth`` along it, ``sigma_angle`` about it. Grades: ``max_tries`` tries at most, Very
+    Good if all succeed, Good if at least ``good_successes`` can still... succeed, Bad otherwise."""
+
+    pregrasp: float = 0.10
+    approach_time: float = 0.3
+    dwell_time: float = 0.1
+    close_time: float = 0.3
+    lift: float = 0.20
+    lift_time: float = 0.4
+    shake_time: float = 0.5
+    shake_amplitude: float = 0.02
+    shake_angle: float = 15.0
+    shake_frequency: float = 3.0
+    hold_time: float = 0.25
+    grasp_depth: float = 0.02
+    table_clearance: float = 0.004
+    held_height: float = 0.10
+    sigma_position: float = 0.004
+    sigma_depth: float = 0.003
+    sigma_angle: float = 5.0
+    max_tries: int = 5
+    good_successes: int = 4
+
+
+@dataclass(frozen=True)
+class CandidateConfig:
+    """The candidate sampler (pixels unless stated). ``margin`` m added on each side of an antipodal pair;
+    ``random_width`` range (m) of random rectangles' openings; ``min_pixels`` smallest visible object labelled."""
+
+    antipodal_per_object: int = 12
+    random_per_object: int = 8
+    antipodal_deg: float = 30.0
+    margin: float = 0.012
+    random_width: tuple[float, float] = (0.02, 0.10)
+    edge_jump: float = 0.006
+    min_pixels: int = 150
+    max_attempts: int = 200
+
+
+def grade(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> int:
+    """Le 2010's Bad / Good / Very Good (0 / 1 / 2) from ``successes`` out of ``tries`` (see :class:`TrialConfig`)."""
+    if tries >= config.max_tries and successes == tries:
+        return 2
+    if successes >= config.good_successes:
+        return 1
+    return 0
+
+
+def decided(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> bool:
+    """Whether further tries can no longer change the grade: the tries are used up, or too many have failed to
+    reach Good."""
+    failures = tries - successes
+    return tries >= config.max_tries or failures > config.max_tries - config.good_successes
+
+
+def matrix_to_quat(R: np.ndarray) -> list[float]:
+    """Rotation matrix (3×3, proper) → unit quaternion ``[x, y, z, w]`` (Shepperd's method; called every
+    physics step, so plain arithmetic rather than scipy's general converter)."""
+    m = R
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = 2.0 * np.sqrt(tr + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
+        q = [0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s, (m[2, 1] - m[1, 2]) / s]
+    elif m[1, 1] > m[2, 2]:
+        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
+        q = [(m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s, (m[0, 2] - m[2, 0]) / s]
+    else:
+        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
+        q = [(m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s, (m[1, 0] - m[0, 1]) / s]
+    q = np.array(q, dtype=float)
+    return (q / np.linalg.norm(q)).tolist()
+
+
+# ------------------------------------------------------------------------------------------------------- gripper
+class Gripper:
+    """The free-floating box gripper in a world, held by a fixed constraint (parked far away when idle)."""
+
+    PARK = (0.0, 0.0, 2.0)
+
+    def __init__(self, world: World, config: GripperConfig = GripperConfig()):
+        self.world, self.config = world, config
+        c, g = world.client, config
+        palm_half = [g.max_opening / 2 + g.finger_thickness, g.jaw / 2, g.palm_thickness / 2]
+        finger_half = [g.finger_thickness / 2, g.jaw / 2, g.finger_length / 2]
+        palm_col = c.createCollisionShape(p.GEOM_BOX, halfExtents=palm_half)
+        palm_vis = c.createVisualShape(p.GEOM_BOX, halfExtents=palm_half, rgbaColor=[0.2, 0.2, 0.25, 1])
+        f_col = c.createCollisionShape(p.GEOM_BOX, halfExtents=finger_half)
+        f_vis = c.createVisualShape(p.GEOM_BOX, halfExtents=finger_half, rgbaColor=[0.8, 0.3, 0.1, 1])
+        x0 = g.max_opening / 2 + g.finger_thickness / 2
+        z0 = g.palm_thickness / 2 + g.finger_length / 2
+        self.body = c.createMultiBody(
+            g.palm_mass, palm_col, palm_vis, basePosition=self.PARK,
+            linkMasses=[g.finger_mass] * 2, linkCollisionShapeIndices=[f_col] * 2,
+            linkVisualShapeIndices=[f_vis] * 2, linkPositions=[[-x0, 0, z0], [x0, 0, z0]],
+            linkOrientations=[[0, 0, 0, 1]] * 2, linkInertialFramePositions=[[0, 0, 0]] * 2,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 2, linkParentIndices=[0, 0],
+            linkJointTypes=[p.JOINT_PRISMATIC] * 2, linkJointAxis=[[1, 0, 0], [-1, 0, 0]])
+        for link in (-1, 0, 1):
+            c.changeDynamics(self.body, link, lateralFriction=g.finger_friction, spinningFriction=0.002)
+        for j in (0, 1):
+            c.changeDynamics(self.body, j, jointLowerLimit=0.0, jointUpperLimit=g.max_opening / 2)
+        self.constraint = c.createConstraint(self.body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], self.PARK)
+        c.changeConstraint(self.constraint, maxForce=g.hold_force, erp=0.9)
+        # the fingers move together (a parallel gripper): equal joint travel
+        gear = c.createConstraint(self.body, 0, self.body, 1, p.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0])
+        c.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=100)
+        # palm origin → TCP along +z
+        self.tcp_offset = g.palm_thickness / 2 + g.finger_length - g.tcp_from_tip
+
+    def palm_pose(self, tcp: np.ndarray, R: np.ndarray) -> tuple[list[float], list[float]]:
+        """Palm position and quaternion for a TCP at ``tcp`` (3,) with rotation ``R`` (3×3, columns x y z)."""
+        pos = np.asarray(tcp) - R[:, 2] * self.tcp_offset
+        return pos.tolist(), matrix_to_quat(R)
+
+    def place(self, tcp: np.ndarray, R: np.ndarray, opening: float) -> None:
+        """Teleport the gripper (at rest) to a TCP pose with the fingers at ``opening`` metres."""
+        c = self.world.client
+        pos, quat = self.palm_pose(tcp, R)
+        c.resetBasePositionAndOrientation(self.body, pos, quat)
+        c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        q = (self.config.max_opening - float(np.clip(opening, 0.0, self.config.max_opening))) / 2
+        for j in (0, 1):
+            c.resetJointState(self.body, j, q, 0.0)
+        self.fingers(q)
+        c.changeConstraint(self.constraint, pos, quat, maxForce=self.config.hold_force, erp=0.9)
+
+    def move(self, tcp: np.ndarray, R: np.ndarray) -> None:
+        pos, quat = self.palm_pose(tcp, R)
+        self.world.client.changeConstraint(self.constraint, pos, quat, maxForce=self.config.hold_force, erp=0.9)
+
+    def fingers(self, q: float) -> None:
+        """Drive both finger joints to ``q`` (m of travel from fully open) with the bounded finger force."""
+        g = self.config
+        for j in (0, 1):  # (a per-joint velocity bound: changeDynamics' maxJointVelocity would clamp the base too)
+            self.world.client.setJointMotorControl2(self.body, j, p.POSITION_CONTROL, targetPosition=q,
+                                                    force=g.finger_force, maxVelocity=g.finger_speed,
+                                                    positionGain=0.2, velocityGain=1.0)
+
+    def touching(self, body: int) -> tuple[bool, bool]:
+        """Whether each finger touches ``body``."""
+        c = self.world.client
+        return tuple(len(c.getContactPoints(self.body, body, j, -1)) > 0 for j in (0, 1))
+
+    def park(self) -> None:
+        self.place(np.array(self.PARK), np.eye(3), self.config.max_opening)
+
+
+# -------------------------------------------------------------------------------------------------------- trials
+@dataclass(frozen=True)
+class Grasp:
+    """A gripper target in the world frame: TCP ``position`` (3,) m, ``rotation`` (3×3, columns closing /
+    plates / approach), ``opening`` m."""
+
+    position: np.ndarray
+    rotation: np.ndarray
+    opening: float
+
+
+def grasp_from_rectangle(params: np.ndarray, ideal_depth: np.ndarray, camera: Camera,
+                         config: TrialConfig = TrialConfig(), table_top: float = 0.0) -> Grasp:
+    """Centre-form rectangle (5,) → world-frame :class:`Grasp`: the camera-frame 7-D pose of
+    :func:`grasplib.camera.rectangle_to_pose` moved ``grasp_depth`` past the surface (fingertips kept
+    ``table_clearance`` above the table), then into the world with ``camera.T_world_cam``.
+    Raises :class:`grasplib.camera.DepthMissingError` when the rectangle has no depth."""
+    pose = cam.rectangle_to_pose(params, ideal_depth, camera.K, approach="camera")
+    T = camera.T_world_cam
+    R = T[:3, :3] @ pose.rotation
+    pos = T[:3, :3] @ pose.position + T[:3, 3]
+    a = R[:, 2]
+    depth = config.grasp_depth
+    g = GripperConfig()
+    if a[2] < -1e-6:  # fingertip = tcp + a * tcp_from_tip must stay above the table
+        limit = (pos[2] - table_top - config.table_clearance) / (-a[2]) - g.tcp_from_tip
+        depth = min(depth, limit)
+    return Grasp(position=pos + a * depth, rotation=R, opening=float(min(pose.width, g.max_opening)))
+
+
+def perturb(grasp: Grasp, rng: np.random.Generator, config: TrialConfig = TrialConfig()) -> Grasp:
+    """A small random perturbation of a grasp (see :class:`TrialConfig`); draws 4 numbers from ``rng``."""
+    dx, dy, dz = rng.normal(0.0, [config.sigma_position, config.sigma_position, config.sigma_depth])
+    da = np.radians(rng.normal(0.0, config.sigma_angle))
+    R = grasp.rotation
+    c, s = np.cos(da), np.sin(da)
+    R2 = R @ np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return Grasp(grasp.position + R[:, 0] * dx + R[:, 1] * dy + R[:, 2] * dz, R2, grasp.opening)
+
+
+def run_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
+              config: TrialConfig = TrialConfig()) -> tuple[bool, str, int]:
+    """Execute one grasp from the current world state: pregrasp → approach → close → lift → shake → hold.
+
+    Returns ``(success, reason, held)``: ``reason`` one of :data:`REASONS`, ``held`` the index in ``objects`` of
+    the object held at the end (``-1`` if none). The caller restores the world state before the next trial.
+    """
+    c, dt = world.client, world.dt
+    R, a = grasp.rotation, grasp.rotation[:, 2]
+    target = np.asarray(grasp.position, float)
+    pre = target - a * config.pregrasp
+    gripper.place(pre, R, grasp.opening)
+    c.performCollisionDetection()
+    if c.getContactPoints(bodyA=gripper.body):
+        return False, "pregrasp_collision", -1
+    start_z = [c.getBasePositionAndOrientation(b)[0][2] for b in objects]
+    n = max(1, int(round(config.approach_time / dt)))
+    for k in range(1, n + 1):
+        gripper.move(pre + (target - pre) * _smooth(k / n), R)
+        c.stepSimulation()
+    for _ in range(int(round(config.dwell_time / dt))):  # the constraint lags a moving target: let it arrive
+        c.stepSimulation()
+    gripper.fingers(gripper.config.max_opening / 2)
+    for _ in range(int(round(config.close_time / dt))):
+        c.stepSimulation()
+    contact = [i for i, b in enumerate(objects) if any(gripper.touching(b))]
+    if not contact:
+        return False, "no_contact", -1
+    n = max(1, int(round(config.lift_time / dt)))
+    up = np.array([0.0, 0.0, config.lift])
+    for k in range(1, n + 1):
+        gripper.move(target + up * _smooth(k / n), R)
+        c.stepSimulation()
+    held = _held(c, gripper, objects, start_z, config)
+    if held < 0:
+        return False, "dropped_in_lift", -1
+    top = target + up
+    n = int(round(config.shake_time / dt))
+    for k in range(1, n + 1):
+        phase = np.sin(2 * np.pi * config.shake_frequency * k * dt)
+        ang = np.radians(config.shake_angle) * phase
+        ca, sa = np.cos(ang), np.sin(ang)
+        Rs = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])  # about the world x axis
+        gripper.move(top + np.array([config.shake_amplitude * phase, 0.0, 0.0]), Rs @ R)
+        c.stepSimulation()
+    gripper.move(top, R)
+    for _ in range(int(round(config.hold_time / dt))):
+        c.stepSimulation()
+    held = _held(c, gripper, objects, start_z, config)
+    if held < 0:
+        return False, "dropped_in_shake", -1
+    return True, "ok", held
+
+
+def _smooth(t: float) -> float:
+    """Quintic ease in/out ``10t³ - 15t⁴ + 6t⁵``: zero velocity and acceleration at both ends of a motion."""
+    return t * t * t * (10 - 15 * t + 6 * t * t)
+
+
+def _held(c, gripper: Gripper, objects: list[int], start_z: list[float], config: TrialConfig) -> int:
+    for i, b in enumerate(objects):
+        if c.getBasePositionAndOrientation(b)[0][2] - start_z[i] > config.held_height and any(gripper.touching(b)):
+            return i
+    return -1
+
+
+# ---------------------------------------------------------------------------------------------------- candidates
+def depth_edges(ideal_depth: np.ndarray, jump: float) -> np.ndarray:
+    """Pixels ``H×W`` bool where the ideal depth jumps by more than ``jump`` metres to a 4-neighbour."""
+    z = np.nan_to_num(ideal_depth, nan=10.0)
+    e = np.zeros(z.shape, bool)
+    dy = np.abs(np.diff(z, axis=0)) > jump
+    dx = np.abs(np.diff(z, axis=1)) > jump
+    e[1:] |= dy
+    e[:-1] |= dy
+    e[:, 1:] |= dx
+    e[:, :-1] |= dx
+    return e
+
+
+def sample_candidates(ideal_depth: np.ndarray, object_ids: np.ndarray, K: cam.Intrinsics, rng: np.random.Generator,
+                      config: CandidateConfig = CandidateConfig(),
+                      gripper: GripperConfig = GripperConfig()) -> list[dict]:
+    """Candidate rectangles covering every visible object (see the module docstring).
+
+    Returns dicts ``{"rect": [x, y, theta, w, h] (centre form, pixels / radians, rounded to 1e-3), "object": i
+    (1-based index in the scene), "source": "antipodal" | "random"}``, objects in index order.
+    """
+    edges = depth_edges(ideal_depth, config.edge_jump)
+    gy, gx = np.gradient(np.nan_to_num(ideal_depth, nan=10.0).astype(np.float64))
+    out = []
+    H, W = object_ids.shape
+    cos_tol = np.cos(np.radians(config.antipodal_deg))
+    for obj in range(1, int(object_ids.max(initial=0)) + 1):
+        mask = object_ids == obj
+        if mask.sum() < config.min_pixels:
+            continue
+        rows, cols = np.nonzero(mask)
+        z_obj = float(np.nanmedian(ideal_depth[mask]))
+        px = K.fx / z_obj  # pixels per metre at the object
+        # erode so that random centres are on the object, not on its rim
+        inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        irows, icols = np.nonzero(inner) if inner.any() else (rows, cols)
+        found, attempts = 0, 0
+        while found < config.antipodal_per_object and attempts < config.max_attempts:
+            attempts += 1
+            k = int(rng.integers(len(irows)))
+            c0 = np.array([icols[k], irows[k]], float)
+            theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
+            u = np.array([np.cos(theta), np.sin(theta)])
+            ends = []
+            for sgn in (-1.0, 1.0):
+                hit = None
+                for t in range(1, 400):
+                    q = c0 + sgn * u * t
+                    xi, yi = int(round(q[0])), int(round(q[1]))
+                    if not (0 <= xi < W and 0 <= yi < H):
+                        break
+                    if edges[yi, xi] or not mask[yi, xi]:
+                        hit = (q, xi, yi)
+                        break
+                if hit is None:
+                    break
+                ends.append(hit)
+            if len(ends) < 2:
+                continue
+            ok = True
+            for _q, xi, yi in ends:
+                g = np.array([gx[yi, xi], gy[yi, xi]])
+                ng = np.linalg.norm(g)
+                if ng == 0 or abs(g @ u) / ng < cos_tol:
+                    ok = False
+            if not ok:
+                continue
+            (qa, *_), (qb, *_) = ends
+            centre = (qa + qb) / 2
+            w = float(np.linalg.norm(qb - qa)) + 2 * config.margin * px
+            if w > (gripper.max_opening + 2 * config.margin) * px:
+                continue
+            out.append(_cand(centre, theta, w, gripper.jaw * px, obj, "antipodal"))
+            found += 1
+        for _ in range(config.random_per_object):
+            k = int(rng.integers(len(irows)))
+            theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
+            w = float(rng.uniform(*config.random_width)) * px
+            out.append(_cand(np.array([icols[k], irows[k]], float), theta, w, gripper.jaw * px, obj, "random"))
+    return out
+
+
+def _cand(centre, theta, w, h, obj, source) -> dict:
+    r = [round(float(centre[0]), 3), round(float(centre[1]), 3), round(float(rect.wrap_angle(theta)), 4),
+         round(float(w), 3), round(float(h), 3)]
+    return {"rect": r, "object": int(obj), "source": source}
+
+
+# ------------------------------------------------------------------------------------------------------ labelling
+class Labeller:
+    """Runs graded trials for candidates of one built scene; the world state is saved once and restored before
+    every trial."""
+
+    def __init__(self, world: World, bodies: list[int], camera: Camera, ideal_depth: np.ndarray,
+                 trial: TrialConfig = TrialConfig(), gripper: GripperConfig = GripperConfig()):
+        self.world, self.bodies, self.camera, self.ideal_depth = world, bodies, camera, ideal_depth
+        self.trial = trial
+        self.gripper = Gripper(world, gripper)
+        self.gripper.park()
+        self.state = world.client.saveState()
+        self.trials_run = 0
+
+    def label(self, candidate: dict, seed: int, index: int, tries: int | None = None) -> dict:
+        """Try one candidate under perturbations until its grade is decided (or exactly ``tries`` times).
+
+        Returns the candidate with ``outcomes`` (list of 0/1), ``reasons`` (list of :data:`REASONS` indices),
+        ``held`` (object index per try, 1-based, 0 = none), ``rate`` and ``grade``.
+        """
+        rng = np.random.default_rng([int(seed), int(index)])
+        out = dict(candidate)
+        try:
+            base = grasp_from_rectangle(np.array(candidate["rect"]), self.ideal_depth, self.camera, self.trial,
+                                        self.world.config.table_top)
+        except cam.DepthMissingError:
+            out.update(outcomes=[], reasons=[REASONS.index("no_depth")], held=[], rate=0.0, grade=0)
+            return out
+        outcomes, reasons, held = [], [], []
+        limit = self.trial.max_tries if tries is None else tries
+        while len(outcomes) < limit:
+            g = perturb(base, rng, self.trial)
+            self.world.client.restoreState(self.state)
+            ok, why, h = run_trial(self.world, self.gripper, self.bodies, g, self.trial)
+            self.trials_run += 1
+            outcomes.append(int(ok))
+            reasons.append(REASONS.index(why))
+            held.append(h + 1)
+            if tries is None and decided(sum(outcomes), len(outcomes), self.trial):
+                break
+        self.world.client.restoreState(self.state)
+        rate = sum(outcomes) / len(outcomes)
+        out.update(outcomes=outcomes, reasons=reasons, held=held, rate=round(rate, 4),
+                   grade=grade(sum(outcomes), len(outcomes), self.trial) if tries is None else None)
+        return out
+
+
+def config_dict() -> dict:
+    """The default trial, gripper and candidate parameters (stored beside every labelled scene)."""
+    return {"trial": asdict(TrialConfig()), "gripper": asdict(GripperConfig()), "candidates": asdict(CandidateConfig())}
