@@ -130,15 +130,20 @@ def _trailing_min(P: np.ndarray, length: int) -> np.ndarray:
     ``⌈log2 length⌉`` vectorised passes (a sparse-table / Hillis–Steele scan); ``length ≥ K`` is the prefix minimum.
     Exact: every output is one of the inputs. Used on small blocks (the candidates' rows).
     """
-    Q = P.copy()
+    length = min(length, len(P))
+    A, B = P.copy(), np.empty_like(P)
     s = 1
-    while 2 * s <= min(length, len(P)):
-        Q[s:] = np.minimum(Q[s:], Q[:-s])  # now Q[k] = min over the trailing window of length 2s
+    while 2 * s <= length:  # ping-pong buffers: after this step A[k] = min over the trailing window of length 2s
+        np.minimum(A[s:], A[:-s], out=B[s:])
+        B[:s] = A[:s]
+        A, B = B, A
         s *= 2
-    d = min(length, len(P)) - s
+    d = length - s
     if d > 0:
-        Q[d:] = np.minimum(Q[d:], Q[:-d])
-    return Q
+        np.minimum(A[d:], A[:-d], out=B[d:])
+        B[:d] = A[:d]
+        A = B
+    return A
 
 
 def _integral(F):
@@ -229,11 +234,14 @@ def _candidates_fast(F, n_range, m_range):
         t = nn // 3  # the same operations, in the same order, as the scan: the same floating-point P
         P = (parts[0][rr] + parts[1][rr + t]) + (parts[2][rr + nn - t] + parts[3][rr + nn])  # (len(idx), W+1)
         Q = _trailing_min(P[:, :W + 1 - m_min].T, m_max - m_min + 1).T
-        j = np.argmax(P[:, m_min:] - Q, axis=1) + m_min  # ties: the smallest end
-        lo, hi = np.maximum(j - m_max, 0), j - m_min
-        inside = (cols >= lo[:, None]) & (cols <= hi[:, None])
-        c = np.argmin(np.where(inside, P, np.inf), axis=1)  # ties: the smallest start
-        return c, j - c
+        jj = np.argmax(P[:, m_min:] - Q, axis=1)  # ties: the smallest end j = jj + m_min
+        low = Q[np.arange(len(jj)), jj]  # min of P over the allowed starts [j − m_max, j − m_min]
+        # the first start at or after j − m_max where P attains it (ties: the smallest start; it is ≤ j − m_min)
+        hit = P == low[:, None]
+        if m_max < W:
+            hit &= cols >= (jj + m_min - m_max)[:, None]
+        c = np.argmax(hit, axis=1)
+        return c, jj + m_min - c
 
     return r, n, np.concatenate(scores), locate
 
@@ -289,10 +297,11 @@ def _select(cands, top, suppress):
     # Greedy suppression, block by block down the sorted list, so that the work is O(top · block) and not
     # O(top · all row ranges): a block's members are first checked against everything kept so far, then walked
     # in order with their pairwise IoU matrix.
-    thr, block = float(suppress), max(2 * top, 128)
+    thr, block, start = float(suppress), max(2 * top, 128), 0
     kept_boxes, kept_scores = np.zeros((0, 4)), np.zeros(0)
-    for start in range(0, len(order), block):
+    while start < len(order):
         pos = np.arange(start, min(start + block, len(order)))
+        start += block
         boxes = boxes_of(pos)
         if len(kept_boxes):
             boxes_pos = np.flatnonzero(~(box_iou(kept_boxes, boxes) > thr).any(axis=0))
@@ -333,9 +342,10 @@ def max_sum_rectangles(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[i
     ``N_n = n_max − n_min + 1`` heights (each column score O(1) from cumulative sums, one Kadane pass with a prefix
     or sliding-window minimum per row range), i.e. ``O(H²W)`` when ``n`` is free — Jiang's ``O(n²m)``; brute force
     is ``O(N_n · H · W²)``. The column range of a row-range winner is recovered (``O(W)``) only for the candidates
-    the selection looks at; the greedy suppression walks the sorted list in blocks of ``B = max(2·top, 128)`` with
-    ``O(B²)`` overlap tests per block. Numpy vectorises each step over all row ranges at once (held in chunks of at
-    most 4M float64 values), so the Python-level loops run over columns and heights, never over rectangles.
+    the selection looks at; the greedy suppression walks the sorted list in blocks of ``max(2·top, 128)``,
+    testing each block against the kept rectangles and its survivors against each other. Numpy vectorises each
+    step over all row ranges at once (held in chunks of at most 4M float64 values), so the Python-level loops run
+    over columns and heights, never over rectangles.
 
     Parameters
     ----------
