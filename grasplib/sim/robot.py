@@ -23,6 +23,7 @@ import pybullet as p
 from pybullet_utils.bullet_client import BulletClient
 
 from ..camera import KINECT_V1, Intrinsics
+from .render import Camera, Lighting, render
 
 PANDA_URDF = "franka_panda/panda.urdf"
 ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
@@ -242,36 +243,16 @@ class EyeToHandCamera:
         K = self.K
         return np.stack([K.fx * pc[..., 0] / pc[..., 2] + K.cx, K.fy * pc[..., 1] / pc[..., 2] + K.cy], -1)
 
-    def gl_matrices(self) -> tuple[list[float], list[float]]:
-        """PyBullet's (OpenGL, column-major) view and projection matrices reproducing the pinhole model exactly:
-        a world point projects to the pixel centre ``(u, v)`` that :meth:`project` gives."""
-        K, n, f = self.K, self.config.near, self.config.far
-        flip = np.diag([1.0, -1.0, -1.0, 1.0])  # OpenCV camera → OpenGL camera
-        view = np.linalg.inv(self.T_world_cam @ flip)
-        W, H = K.width, K.height
-        proj = np.array([
-            [2 * K.fx / W, 0.0, 1 - (2 * K.cx + 1) / W, 0.0],
-            [0.0, 2 * K.fy / H, (2 * K.cy + 1) / H - 1, 0.0],
-            [0.0, 0.0, -(f + n) / (f - n), -2 * f * n / (f - n)],
-            [0.0, 0.0, -1.0, 0.0],
-        ])
-        return view.T.reshape(-1).tolist(), proj.T.reshape(-1).tolist()
+    @property
+    def render_camera(self) -> Camera:
+        """The true pose as a :class:`grasplib.sim.render.Camera` (the dataset's renderer)."""
+        return Camera(self.K, self.T_world_cam, self.config.near, self.config.far)
 
-    def capture(self, client: BulletClient) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Render with PyBullet's TinyRenderer (deterministic, no GPU).
+    def capture(self, client: BulletClient, lighting: Lighting | None = None,
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Render with the dataset's TinyRenderer camera (:func:`grasplib.sim.render.render`, deterministic).
 
         Returns ``rgb`` uint8 ``H×W×3``, ideal ``depth`` float32 metres along the optical axis ``H×W`` (NaN where
         nothing was hit) and ``seg`` int32 ``H×W`` body ids (``-1`` background).
         """
-        view, proj = self.gl_matrices()
-        K = self.K
-        _, _, rgba, zbuf, seg = client.getCameraImage(K.width, K.height, view, proj, renderer=p.ER_TINY_RENDERER,
-                                                      flags=p.ER_NO_SEGMENTATION_MASK * 0)
-        rgb = np.asarray(rgba, np.uint8).reshape(K.height, K.width, 4)[..., :3].copy()
-        zbuf = np.asarray(zbuf, np.float64).reshape(K.height, K.width)
-        n, f = self.config.near, self.config.far
-        depth = (f * n / (f - (f - n) * zbuf)).astype(np.float32)
-        depth[zbuf >= 1.0 - 1e-7] = np.nan
-        seg = np.asarray(seg, np.int64).reshape(K.height, K.width)
-        body = np.where(seg >= 0, seg & ((1 << 24) - 1), -1).astype(np.int32)
-        return rgb, depth, body
+        return render(client, self.render_camera, Lighting() if lighting is None else lighting)

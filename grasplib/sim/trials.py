@@ -27,7 +27,9 @@ object (sorted keys): the rate of each stage, per-object rows and failure reason
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 from collections import Counter
 from collections.abc import Callable
@@ -42,6 +44,7 @@ from ..camera import DepthMissingError, rectangle_to_pose
 from ..detectors import create, names
 from ..frame import Frame
 from . import ik as ikmod
+from .render import Lighting, SensorModel
 from .robot import (
     CameraConfig,
     EyeToHandCamera,
@@ -164,6 +167,7 @@ class SceneSpec:
 class TrialOutcome:
     """One trial (Jiang Table II's three stages, and why it failed).
 
+    ``objects`` / ``categories`` names and categories of the objects on the table at the start;
     ``prediction_correct`` rectangle metric of the top rectangle against the scene's labels (``False`` when
     the scene has no positive label, ``None`` when nothing was detected); ``reached`` reaching success;
     ``grasped`` the object was between the closed fingers and rose with them; ``held`` grasp-and-hold success;
@@ -175,6 +179,7 @@ class TrialOutcome:
     seed: int
     method: str
     objects: tuple[str, ...]
+    categories: tuple[str, ...]
     prediction_correct: bool | None
     reached: bool
     grasped: bool
@@ -189,6 +194,7 @@ class TrialOutcome:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["objects"] = list(self.objects)
+        d["categories"] = list(self.categories)
         d["width"] = round(self.width, 4)
         d["sim_time"] = round(self.sim_time, 3)
         return d
@@ -408,65 +414,119 @@ class Setup:
     camera: CameraConfig = CameraConfig()
     world: WorldConfig = TRIAL_WORLD
     ik: ikmod.IKConfig = field(default_factory=ikmod.IKConfig)
+    sensor: SensorModel | None = field(default_factory=SensorModel)
+
+
+@dataclass(frozen=True)
+class CatalogueScene:
+    """A scene of catalogue objects (issue #3's :mod:`grasplib.sim.objects`): ``object_ids`` dropped and settled
+    by :func:`grasplib.sim.scene.sample_scene` from ``seed``, imaged by the trial's fixed camera. Catalogue scenes
+    carry no labels until the dataset's physics labels can be attached (``prediction_correct`` is then ``None``)."""
+
+    object_ids: tuple[str, ...]
+    seed: int = 0
+
+
+@dataclass
+class SceneObject:
+    """An object on the trial table: its ``name``, ``category``, body id, and the :class:`Primitive` it was made
+    from (``None`` for a catalogue object)."""
+
+    name: str
+    category: str
+    body: int
+    primitive: Primitive | None = None
 
 
 class Scene:
     """A built scene: a fresh world with the robot and the objects settled, the camera, and the frame it sees.
 
-    Build with :meth:`build`; ``frame`` carries the labels (``positives`` and ``grades``), the empty-table
-    ``background`` frame, ``object_ids`` (1-based index into ``objects``, 0 = none) and ``meta["seed"]``.
+    Build with :meth:`build`; ``frame`` is rendered through the dataset's sensor model
+    (:class:`grasplib.sim.render.SensorModel`; ideal depth in ``meta["ideal_depth"]``) and carries the labels
+    (``positives`` and ``grades``; ``meta["labelled"]``), the empty-table ``background`` frame, ``object_ids``
+    (1-based index into ``objects``, 0 = none) and ``meta["seed"]``.
     """
 
-    def __init__(self, world: World, robot: Panda, camera: EyeToHandCamera, objects: list[Primitive],
-                 bodies: list[int], setup: Setup, seed: int):
-        self.world, self.robot, self.camera = world, robot, camera
-        self.objects, self.bodies, self.setup, self.seed = objects, bodies, setup, seed
+    def __init__(self, world: World, robot: Panda, camera: EyeToHandCamera, setup: Setup, seed: int,
+                 lighting: Lighting):
+        self.world, self.robot, self.camera, self.setup, self.seed = world, robot, camera, setup, seed
+        self.lighting = lighting
+        self.objects: list[SceneObject] = []
         self.frame: Frame | None = None
+        self.background: Frame | None = None
+        self._shots = 0
+
+    @property
+    def bodies(self) -> list[int]:
+        return [o.body for o in self.objects]
 
     @classmethod
-    def build(cls, spec: SceneSpec, setup: Setup = Setup()) -> Scene:
+    def build(cls, spec: SceneSpec | CatalogueScene, setup: Setup = Setup()) -> Scene:
+        """A fresh world, the robot at rest, the empty-table background image, then the objects (settled) and
+        the scene image."""
         rng = np.random.default_rng(spec.seed)
         world = create_world(setup.world)
-        robot = load_panda(world.client, setup.robot)
         camera = EyeToHandCamera.from_config(setup.camera)
         if setup.trial.calibration_error > 0:
             camera = camera.with_calibration_error(rng, setup.trial.calibration_error)
-        poses = place(spec, rng)
-        scene = cls(world, robot, camera, list(spec.objects), [], setup, spec.seed)
-        background = scene._capture(labels=False)
-        for q, (x, y, yaw) in zip(spec.objects, poses, strict=True):
-            scene.bodies.append(spawn_primitive(world.client, q, (x, y), yaw))
+        if isinstance(spec, CatalogueScene):
+            from . import objects as objs
+            from . import scene as dscene
+
+            catalogue = objs.load_catalogue()
+            specs = objs.by_id(catalogue)
+            kind = "single" if len(spec.object_ids) == 1 else "clutter"
+            ds = dscene.sample_scene(f"trial-{spec.seed}", kind, spec.seed, list(spec.object_ids), catalogue)
+            dscene.apply_background(world, ds.background)
+            scene = cls(world, load_panda(world.client, setup.robot), camera, setup, spec.seed, ds.lighting_obj)
+            scene.background = scene._capture(labels=False)
+            for o in ds.objects:
+                body = objs.spawn(world.client, specs[o["id"]], o["pos"], o["quat"])
+                scene.objects.append(SceneObject(specs[o["id"]].name, specs[o["id"]].category, body))
+        else:
+            scene = cls(world, load_panda(world.client, setup.robot), camera, setup, spec.seed, Lighting())
+            poses = place(spec, rng)
+            scene.background = scene._capture(labels=False)
+            for q, (x, y, yaw) in zip(spec.objects, poses, strict=True):
+                scene.objects.append(SceneObject(q.name, q.category, spawn_primitive(world.client, q, (x, y), yaw),
+                                                 q))
         world.step(int(setup.trial.settle_time / world.dt))
-        scene.frame = scene._capture(labels=True)
-        scene.frame.background = background
+        scene.reimage()
         return scene
 
     def remove(self, body: int) -> None:
-        """Take an object off the table (table clearing) and re-image the scene."""
-        i = self.bodies.index(body)
+        """Take an object off the table (table clearing); call :meth:`reimage` afterwards."""
         self.world.client.removeBody(body)
-        del self.bodies[i]
-        del self.objects[i]
-        background = self.frame.background if self.frame is not None else None
+        self.objects = [o for o in self.objects if o.body != body]
+
+    def reimage(self) -> None:
+        """Render the scene again (after the robot moved or an object was removed)."""
         self.frame = self._capture(labels=True)
-        self.frame.background = background
+        self.frame.background = self.background
 
     def _capture(self, labels: bool) -> Frame:
-        rgb, depth, seg = self.camera.capture(self.world.client)
+        rgb, ideal, seg = self.camera.capture(self.world.client, self.lighting)
+        sensor = self.setup.sensor
+        if sensor is not None:
+            depth = sensor.apply(ideal, rgb, self.camera.K, np.random.default_rng([self.seed, self._shots]))
+        else:
+            depth = ideal.copy()
+        self._shots += 1
         ids = np.zeros(seg.shape, np.int32)
         positives, grades = [], []
-        for i, b in enumerate(self.bodies):
-            ids[seg == b] = i + 1
-            if labels:
-                c, g = primitive_labels(self.world.client, b, self.objects[i], self.camera,
+        labelled = labels and all(o.primitive is not None for o in self.objects)
+        for i, o in enumerate(self.objects):
+            ids[seg == o.body] = i + 1
+            if labelled:
+                c, g = primitive_labels(self.world.client, o.body, o.primitive, self.camera,
                                         self.robot.config.max_opening)
                 positives.append(c)
                 grades.append(g)
         pos = np.concatenate(positives) if positives else np.zeros((0, 4, 2))
         gr = np.concatenate(grades) if grades else np.zeros(0, int)
         return Frame(rgb=rgb, depth=depth, K=self.camera.K, positives=pos, grades=gr, object_ids=ids,
-                     meta={"seed": self.seed, "image_id": f"trial-{self.seed}",
-                           "objects": [q.name for q in self.objects]})
+                     meta={"seed": self.seed, "image_id": f"trial-{self.seed}", "labelled": labelled,
+                           "ideal_depth": ideal, "objects": [o.name for o in self.objects]})
 
     def close(self) -> None:
         self.world.close()
@@ -623,7 +683,7 @@ def _lifted(scene: Scene, bodies: list[int], z0: dict, config: TrialConfig) -> l
             if scene.world.client.getBasePositionAndOrientation(b)[0][2] - z0[b] >= config.held_fraction * config.lift]
 
 
-def run_trial(spec: SceneSpec, method: str, setup: Setup = Setup(), detector=None,
+def run_trial(spec: SceneSpec | CatalogueScene, method: str, setup: Setup = Setup(), detector=None,
               observer: Callable[[Scene, str, float], None] | None = None) -> TrialOutcome:
     """One complete trial on a fresh scene: image → ``method``'s top rectangle → robot → outcome.
 
@@ -633,28 +693,31 @@ def run_trial(spec: SceneSpec, method: str, setup: Setup = Setup(), detector=Non
     scene = Scene.build(spec, setup)
     kin = ikmod.Kinematics(setup.robot)
     try:
-        return _trial_on(scene, method, setup, detector, kin, observer)
+        return _trial_on(scene, method, setup, detector, kin, observer)[0]
     finally:
         kin.close()
         scene.close()
 
 
-def _trial_on(scene: Scene, method: str, setup: Setup, detector, kin, observer) -> TrialOutcome:
+def _trial_on(scene: Scene, method: str, setup: Setup, detector, kin, observer) -> tuple[TrialOutcome, int]:
+    """A trial on a built scene; returns the outcome and the body id the grasp went to (-1 if none)."""
     det = create(method) if detector is None else detector
     dets = det.detect(scene.frame)
-    names_ = tuple(q.name for q in scene.objects)
+    names_ = tuple(o.name for o in scene.objects)
+    cats = tuple(o.category for o in scene.objects)
     if len(dets) == 0:
-        return TrialOutcome(scene.seed, method, names_, None, False, False, False, "no_detection",
-                            "the detector returned no rectangle", "", 0.0, 0, 0.0)
+        return TrialOutcome(scene.seed, method, names_, cats, None, False, False, False, "no_detection",
+                            "the detector returned no rectangle", "", 0.0, 0, 0.0), -1
     best = dets.best
-    # no labelled positive (an object wider than the gripper): no prediction can be correct
-    correct = bool(metrics.rectangle_metric(best, scene.frame.positives))
+    # a labelled scene without positives (an object wider than the gripper): no prediction can be correct
+    correct = bool(metrics.rectangle_metric(best, scene.frame.positives)) if scene.frame.meta["labelled"] else None
     obs = None if observer is None else (lambda stage, t: observer(scene, stage, t))
     r = execute(scene, best, setup.trial, kin, obs)
     target = r["target"]
     tname = scene.objects[scene.bodies.index(target)].name if target in scene.bodies else ""
-    return TrialOutcome(scene.seed, method, names_, correct, r["reached"], r["grasped"], r["held"], r["failure"],
-                        r["detail"], tname, float(r["width"]), int(r["ik_iterations"]), float(r["sim_time"]))
+    return TrialOutcome(scene.seed, method, names_, cats, correct, r["reached"], r["grasped"], r["held"],
+                        r["failure"], r["detail"], tname, float(r["width"]), int(r["ik_iterations"]),
+                        float(r["sim_time"])), target
 
 
 # -- table clearing ----------------------------------------------------------------------------------------------
@@ -681,40 +744,34 @@ class ClearingOutcome:
         return 100.0 * self.cleared / self.n_objects if self.n_objects else 0.0
 
 
-def clear_table(spec: SceneSpec, method: str, setup: Setup = Setup(), max_consecutive_failures: int = 3,
-                detector=None) -> ClearingOutcome:
+def clear_table(spec: SceneSpec | CatalogueScene, method: str, setup: Setup = Setup(),
+                max_consecutive_failures: int = 3, detector=None) -> ClearingOutcome:
     """Clear a table scene: each attempt images the scene, grasps with ``method``'s top rectangle, and a held
     object is removed; after each attempt the arm returns to rest. Attempts are capped at ``2 × objects + 3``."""
     scene = Scene.build(spec, setup)
     kin = ikmod.Kinematics(setup.robot)
-    n0 = len(spec.objects)
+    n0 = len(scene.objects)
     attempts: list[TrialOutcome] = []
     fails = 0
     det = create(method) if detector is None else detector
     try:
-        while scene.bodies and fails < max_consecutive_failures and len(attempts) < 2 * n0 + 3:
+        while scene.objects and fails < max_consecutive_failures and len(attempts) < 2 * n0 + 3:
             scene.frame.meta["seed"] = spec.seed * 1000 + len(attempts)
-            o = _trial_on(scene, method, setup, det, kin, None)
+            o, body = _trial_on(scene, method, setup, det, kin, None)
             attempts.append(o)
-            if o.held and o.target:
-                body = scene.bodies[[q.name for q in scene.objects].index(o.target)]
-                scene.robot.command_gripper(scene.robot.config.max_opening)
-                scene.world.client.removeBody(body)
-                i = scene.bodies.index(body)
-                del scene.bodies[i]
-                del scene.objects[i]
+            if o.held and body in scene.bodies:
+                scene.remove(body)
                 fails = 0
             else:
                 fails += 1
             scene.robot.reset()  # back to rest (teleport: the return motion is not part of the protocol)
             scene.world.step(int(setup.trial.settle_time / scene.world.dt))
-            bg = scene.frame.background
-            scene.frame = scene._capture(labels=True)
-            scene.frame.background = bg
+            scene.reimage()
+        left = len(scene.objects)
     finally:
         kin.close()
         scene.close()
-    return ClearingOutcome(spec.seed, method, n0, n0 - len(scene.bodies), tuple(attempts))
+    return ClearingOutcome(spec.seed, method, n0, n0 - left, tuple(attempts))
 
 
 # -- experiments and the command line ----------------------------------------------------------------------------
@@ -724,6 +781,19 @@ def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) 
     """``trials`` scenes per object, each with its own seed derived from ``seed`` (object-major order)."""
     return [SceneSpec((q,), seed=seed * 100_000 + i * 1000 + k) for i, q in enumerate(objects)
             for k in range(trials)]
+
+
+def novel_object_specs(trials: int, seed: int, split: str = "test") -> list[CatalogueScene]:
+    """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects of issue #3),
+    cycling through the category's objects; categories in sorted order."""
+    from .objects import load_catalogue
+
+    by_cat: dict[str, list[str]] = {}
+    for o in load_catalogue():
+        if o.split == split:
+            by_cat.setdefault(o.category, []).append(o.id)
+    return [CatalogueScene((ids[k % len(ids)],), seed=seed * 100_000 + i * 1000 + k)
+            for i, (_, ids) in enumerate(sorted(by_cat.items())) for k in range(trials)]
 
 
 def summarise(outcomes: list[TrialOutcome]) -> dict:
@@ -737,8 +807,10 @@ def summarise(outcomes: list[TrialOutcome]) -> dict:
                 "grasp_hold_success": round(metrics.rate([o.held for o in rows]), 4)}
 
     per_object: dict[str, list[TrialOutcome]] = {}
+    per_category: dict[str, list[TrialOutcome]] = {}
     for o in outcomes:
         per_object.setdefault(" + ".join(o.objects), []).append(o)
+        per_category.setdefault(" + ".join(o.categories), []).append(o)
     held = sum(o.held for o in outcomes)
     lo, hi = metrics.wilson_interval(held, len(outcomes))
     return {
@@ -748,14 +820,16 @@ def summarise(outcomes: list[TrialOutcome]) -> dict:
         "per_object": {k: {**stage_rates(v), "failures": dict(sorted(Counter(o.failure for o in v
                                                                                if o.failure).items()))}
                        for k, v in sorted(per_object.items())},
+        "per_category": {k: stage_rates(v) for k, v in sorted(per_category.items())},
     }
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", required=True, help="a registered detector name (see --list)")
     parser.add_argument("--objects", default="primitives",
-                        help="the objects of the single-object trials: 'primitives' (all 12), 'graspable' (the 10 "
-                             "narrower than the gripper) or comma-separated primitive names")
+                        help="the objects of the single-object trials: 'test' (the catalogue's novel objects, "
+                             "--trials per category), 'primitives' (all 12), 'graspable' (the 10 narrower than the "
+                             "gripper) or comma-separated primitive names")
     parser.add_argument("--trials", type=int, default=10, help="trials per object (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="experiment seed (default 0)")
     parser.add_argument("--clear", type=int, default=0, metavar="N",
@@ -764,6 +838,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration-error", type=float, default=0.0, help="camera calibration error (m)")
     parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
     parser.add_argument("--rows", action="store_true", help="also print every trial's outcome")
+
+
+@contextlib.contextmanager
+def native_stdout_to_stderr():
+    """Send what C code prints on file descriptor 1 (PyBullet prints ``argv[0]=`` on every connect) to stderr
+    for the duration, so that the command's stdout holds only its JSON."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    os.dup2(2, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -775,7 +863,14 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--trials must be at least 1, got {args.trials}")
     setup = Setup(trial=replace(TrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
                                 hold=args.hold))
-    if args.objects == "primitives":
+    objects: tuple[Primitive, ...] = ()
+    if args.objects == "test":
+        if args.method == "oracle":
+            raise UserError("the oracle needs labelled scenes: catalogue scenes carry no labels yet "
+                            "(use --objects primitives)")
+        if args.clear:
+            raise UserError("--clear runs on primitive scenes (use --objects primitives)")
+    elif args.objects == "primitives":
         objects = PRIMITIVES
     elif args.objects == "graspable":
         objects = PRIMITIVES[:-2]
@@ -787,7 +882,17 @@ def run(args: argparse.Namespace) -> int:
     report: dict = {"method": args.method, "objects": args.objects, "seed": args.seed, "ik": args.ik,
                     "calibration_error": args.calibration_error, "hold_s": args.hold,
                     "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
-                                "labels: geometric antipodal rectangles of the primitives"}
+                                + ("catalogue test objects, no labels (prediction not scored)" if args.objects == "test"
+                                   else "labels: geometric antipodal rectangles of the primitives")}
+    with native_stdout_to_stderr():
+        _experiment(args, setup, objects, report)
+    json.dump(report, sys.stdout, sort_keys=True)
+    sys.stdout.write("\n")
+    return 0
+
+
+def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive, ...], report: dict) -> None:
+    """Run the trials or clearing scenes the arguments ask for; fill ``report``."""
     if args.clear:
         pool = [q for q in PRIMITIVES[:-2]]
         outs = []
@@ -804,10 +909,9 @@ def run(args: argparse.Namespace) -> int:
             "failures": dict(sorted(Counter(a.failure for o in outs for a in o.attempts if a.failure).items())),
         }
     else:
-        outs = [run_trial(s, args.method, setup) for s in single_object_specs(objects, args.trials, args.seed)]
+        specs = (novel_object_specs(args.trials, args.seed) if args.objects == "test"
+                 else single_object_specs(objects, args.trials, args.seed))
+        outs = [run_trial(s, args.method, setup) for s in specs]
         report.update(summarise(outs))
         if args.rows:
             report["rows"] = [o.to_dict() for o in outs]
-    json.dump(report, sys.stdout, sort_keys=True)
-    sys.stdout.write("\n")
-    return 0
