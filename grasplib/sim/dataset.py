@@ -40,11 +40,12 @@ FORMAT = 1
 class BuildPlan:
     """What a build makes: ``single`` single-object scenes and ``clutter`` scenes of 2–8 objects from ``seed``;
     candidate counts per object; ``rounds`` of extra candidates when an image lacks ``min_positives`` Good or
-    ``min_negatives`` never-succeeding rectangles; ``clutter_test_share`` of clutter scenes made of test objects."""
+    ``min_negatives`` never-succeeding rectangles; ``clutter_test_share`` of clutter scenes made of test objects.
+    The default sizes leave a margin above issue #3's 320 / 80 images for scenes below the label quota."""
 
     seed: int = 3
-    single: int = 320
-    clutter: int = 80
+    single: int = 360
+    clutter: int = 90
     antipodal: int = 12
     random: int = 8
     clutter_antipodal: int = 5
