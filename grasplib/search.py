@@ -83,7 +83,7 @@ def score_rectangle(F: np.ndarray, r: int, c: int, n: int, m: int) -> float:
     return float(F[0, r:r + a, cols].sum() + F[1, r + a:r + b, cols].sum() + F[2, r + b:r + n, cols].sum())
 
 
-def _validate(F, n_range, m_range, top, suppress):
+def _validate(F, n_range, m_range, top, suppress, min_score=None):
     F = np.asarray(F)
     if F.ndim != 3 or F.shape[0] != 3 or F.shape[1] < 1 or F.shape[2] < 1:
         raise ValueError(f"F must be a (3, H, W) stack of the score maps F1, F2, F3, got shape {F.shape}")
@@ -121,6 +121,8 @@ def _validate(F, n_range, m_range, top, suppress):
         raise ValueError(f"top must be a positive integer, got {top!r}")
     if suppress is not None and not (0.0 <= float(suppress) <= 1.0):
         raise ValueError(f"suppress must be None or an IoU threshold in [0, 1], got {suppress!r}")
+    if min_score is not None and not np.isfinite(float(min_score)):
+        raise ValueError(f"min_score must be None or a finite number, got {min_score!r}")
     return F, (n_min, n_max), (m_min, m_max)
 
 
@@ -233,7 +235,7 @@ def _candidates_fast(F, n_range, m_range):
         rr, nn = r[idx], n[idx]
         t = nn // 3  # the same operations, in the same order, as the scan: the same floating-point P
         P = (parts[0][rr] + parts[1][rr + t]) + (parts[2][rr + nn - t] + parts[3][rr + nn])  # (len(idx), W+1)
-        Q = _trailing_min(P[:, :W + 1 - m_min].T, m_max - m_min + 1).T
+        Q = _trailing_min(np.ascontiguousarray(P[:, :W + 1 - m_min].T), m_max - m_min + 1).T
         jj = np.argmax(P[:, m_min:] - Q, axis=1)  # ties: the smallest end j = jj + m_min
         low = Q[np.arange(len(jj)), jj]  # min of P over the allowed starts [j − m_max, j − m_min]
         # the first start at or after j − m_max where P attains it (ties: the smallest start; it is ≤ j − m_min)
@@ -281,10 +283,12 @@ def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / (a[..., 2] * a[..., 3] + b[..., 2] * b[..., 3] - inter)
 
 
-def _select(cands, top, suppress):
+def _select(cands, top, suppress, min_score=None):
     """The top ``top`` distinct candidates, best first (see :func:`max_sum_rectangles` for the rule)."""
     r, n, score, locate = cands
     order = np.argsort(-score, kind="stable")  # ties keep the candidate order (n, then r)
+    if min_score is not None:  # lower candidates never change a decision about higher ones: cut them first
+        order = order[: int(np.count_nonzero(score >= min_score))]
 
     def boxes_of(pos):  # boxes [r, c, n, m] of the sorted positions pos
         idx = order[pos]
@@ -323,7 +327,8 @@ def _select(cands, top, suppress):
 
 
 def max_sum_rectangles(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[int, int] | None = None,
-                       top: int = 100, suppress: float | None = DEFAULT_SUPPRESS) -> np.ndarray:
+                       top: int = 100, suppress: float | None = DEFAULT_SUPPRESS,
+                       min_score: float | None = None) -> np.ndarray:
     """The best distinct three-strip rectangles of one orientation, exactly (Jiang 2011, §IV-D, §IV-E, fn. 1–2).
 
     A rectangle covers rows ``r .. r+n-1`` and columns ``c .. c+m-1`` (the Jiang form of
@@ -363,18 +368,24 @@ def max_sum_rectangles(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[i
         IoU threshold of the distinctness rule; the default 0.5 keeps neighbouring, partly overlapping candidates
         for the second step but drops the near-copies of each (one row shift of an ``n``-row rectangle has IoU
         ``(n−1)/(n+1)``).
+    min_score : float or None
+        Leave out rectangles scoring below this. Exact: the greedy rule decides in score order, so the result is
+        the plain result cut at ``min_score``, only cheaper. A caller merging orientations into one top ``T`` can
+        pass the ``T``-th best score found so far.
 
     Returns
     -------
     float ndarray ``(K, 5)``
-        Rows ``[r, c, n, m, score]`` (integers stored as floats), ``score`` non-increasing, ``K ≤ top``.
+        Rows ``[r, c, n, m, score]`` (integers stored as floats), ``score`` non-increasing, ``1 ≤ K ≤ top``
+        (``K = 0`` only when ``min_score`` is above every rectangle).
     """
-    F, nr, mr = _validate(F, n_range, m_range, top, suppress)
-    return _select(_candidates_fast(F, nr, mr), top, suppress)
+    F, nr, mr = _validate(F, n_range, m_range, top, suppress, min_score)
+    return _select(_candidates_fast(F, nr, mr), top, suppress, min_score)
 
 
 def brute_force(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[int, int] | None = None,
-                top: int = 100, suppress: float | None = DEFAULT_SUPPRESS) -> np.ndarray:
+                top: int = 100, suppress: float | None = DEFAULT_SUPPRESS,
+                min_score: float | None = None) -> np.ndarray:
     """The exhaustive reference of :func:`max_sum_rectangles`, with the identical contract and result.
 
     Every row range and every allowed column range is scored (the row range's column scores by direct summation of
@@ -382,8 +393,8 @@ def brute_force(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[int, int
     The same :func:`strip_bounds`, tie rule and distinctness rule apply. Parameters and return value as in
     :func:`max_sum_rectangles`.
     """
-    F, nr, mr = _validate(F, n_range, m_range, top, suppress)
-    return _select(_candidates_brute(F, nr, mr), top, suppress)
+    F, nr, mr = _validate(F, n_range, m_range, top, suppress, min_score)
+    return _select(_candidates_brute(F, nr, mr), top, suppress, min_score)
 
 
 def scaling_table(sizes=(16, 32, 64, 128, 256), n_range=(3, 25), m_range=None, top: int = 100,

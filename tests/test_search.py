@@ -161,6 +161,18 @@ def test_suppression_rule_and_plain_top_list():
     assert kept[0, 4] == plain[0, 4]
 
 
+def test_min_score_cuts_the_result_exactly():
+    rng = np.random.default_rng(21)
+    F = rng.standard_normal((3, 25, 28))
+    for m_range, suppress in ((None, 0.5), ((3, 9), 0.3), (None, None)):
+        full = search.max_sum_rectangles(F, (2, 12), m_range, top=40, suppress=suppress)
+        floor = (full[17, 4] + full[18, 4]) / 2  # between two scores: no rounding at the cut
+        cut = search.max_sum_rectangles(F, (2, 12), m_range, top=40, suppress=suppress, min_score=floor)
+        np.testing.assert_array_equal(cut, full[full[:, 4] >= floor])
+        _same(cut, search.brute_force(F, (2, 12), m_range, top=40, suppress=suppress, min_score=floor))
+    assert search.max_sum_rectangles(F, (2, 12), min_score=1e9).shape == (0, 5)
+
+
 def test_box_iou_matches_polygon_iou():
     rng = np.random.default_rng(4)
     boxes = np.column_stack([rng.integers(0, 20, 30), rng.integers(0, 20, 30),
@@ -221,6 +233,7 @@ def test_input_types():
     (np.zeros((3, 5, 5)), {"n_range": ("a", 2)}, "pair"),
     (np.zeros((3, 5, 5)), {"n_range": (1, 2), "top": 0}, "top"),
     (np.zeros((3, 5, 5)), {"n_range": (1, 2), "suppress": 1.5}, "suppress"),
+    (np.zeros((3, 5, 5)), {"n_range": (1, 2), "min_score": np.nan}, "min_score"),
 ])
 def test_validation(F, kwargs, match):
     kwargs = {"n_range": (1, 3), **kwargs}
