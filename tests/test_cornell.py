@@ -1,4 +1,5 @@
-"""Cornell reader and writer: the real shared files, malformed input, the writer round trip, property tests."""
+"""Cornell reader and writer: the real shared files, malformed input, the writer round trip, property
+tests."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def real_frames() -> list[Frame]:
     return list(cornell.iter_frames(ROOT))
 
 
-# ------------------------------------------------------------------------------------------------------ real data
+# -------------------------------------------------------------------------------------------------- real data
 
 
 def test_every_shared_file_reads_with_the_issue_counts(real_frames):
@@ -50,7 +51,10 @@ def test_real_frames_have_rgb_depth_index_and_background(real_frames):
         assert f.background.rgb.shape == (480, 640, 3)
     f100 = next(f for f in real_frames if f.meta["image_id"] == 100)
     assert (f100.meta["object_id"], f100.meta["object_name"], f100.meta["background"]) == (
-        26, "Remote_Controller", "pcdb_0013")
+        26,
+        "Remote_Controller",
+        "pcdb_0013",
+    )
     assert f100.meta["sources"]["rgb"] == "01/pcd0100r.png"
     assert f100.background.meta["source"] == "backgrounds/pcdb0013r.png"
 
@@ -69,11 +73,14 @@ def test_first_rectangle_of_pcd0100_known_values():
 
 
 def test_shared_depth_is_range_of_the_point_cloud():
-    # The one pcd0100.txt line quoted publicly: "1924.064 -647.111 -119.4176 0 25547" (millimetres); the shared
-    # d.tiff holds its Euclidean norm in metres at that pixel (ggcnn's conversion), which the module docstring states.
+    # The one pcd0100.txt line quoted publicly: "1924.064 -647.111 -119.4176 0 25547" (millimetres); the
+    # shared d.tiff holds its Euclidean norm in metres at that pixel (ggcnn's conversion), as the module
+    # docstring states.
     depth = cornell.read_depth_tiff(ROOT / "01" / "pcd0100d.tiff")
     i = 25547
-    assert depth[i // 640, i % 640] == pytest.approx(np.linalg.norm([1924.064, -647.111, -119.4176]) / 1000, abs=1e-6)
+    assert depth[i // 640, i % 640] == pytest.approx(
+        np.linalg.norm([1924.064, -647.111, -119.4176]) / 1000, abs=1e-6
+    )
 
 
 def test_read_index_of_the_shared_root():
@@ -83,14 +90,18 @@ def test_read_index_of_the_shared_root():
     assert index[0] == cornell.IndexEntry(0, "Aluminum_Can", "pcdb_0002")
 
 
-# --------------------------------------------------------------------------------------------- rectangle files
+# -------------------------------------------------------------------------------------------- rectangle files
 
 
 def test_crlf_lf_and_cr_read_the_same(tmp_path):
     for src in REAL_LABEL_FILES[:20]:
         data = src.read_bytes().replace(b"\r\n", b"\n")
         want, _ = cornell.read_rectangles(src)
-        for name, variant in (("lf", data), ("crlf", data.replace(b"\n", b"\r\n")), ("cr", data.replace(b"\n", b"\r"))):
+        for name, variant in (
+            ("lf", data),
+            ("crlf", data.replace(b"\n", b"\r\n")),
+            ("cr", data.replace(b"\n", b"\r")),
+        ):
             p = tmp_path / f"{name}.txt"
             p.write_bytes(variant + b"\n\n")  # trailing blank lines are fine
             got, skipped = cornell.read_rectangles(p)
@@ -101,7 +112,9 @@ def test_nan_rectangle_is_skipped_with_file_and_line(tmp_path):
     p = tmp_path / "pcd0001cpos.txt"
     p.write_text("1 2\n3 4\n5 6\n7 8\n10 20\nNaN NaN\n30 40\n50 60\n11 12\n13 14\n15 16\n17 18\n")
     corners, skipped = cornell.read_rectangles(p)
-    assert np.array_equal(corners, [[[1, 2], [3, 4], [5, 6], [7, 8]], [[11, 12], [13, 14], [15, 16], [17, 18]]])
+    assert np.array_equal(
+        corners, [[[1, 2], [3, 4], [5, 6], [7, 8]], [[11, 12], [13, 14], [15, 16], [17, 18]]]
+    )
     assert len(skipped) == 1
     file, line, reason = skipped[0]
     assert (file, line) == (str(p), 5) and "NaN" in reason
@@ -146,14 +159,16 @@ def test_format_rectangles_round_trips_bit_for_bit(tmp_path):
         cornell.format_rectangles(np.full((1, 4, 2), np.nan))
 
 
-# ---------------------------------------------------------------------------------------------------- point clouds
+# ----------------------------------------------------------------------------------------------- point clouds
 
 
 def test_point_cloud_units_and_pixel_index(tmp_path):
     p = tmp_path / "pcd0100.txt"
-    p.write_text("# .PCD v.7 - Point Cloud Data file format\nFIELDS x y z rgb index\nSIZE 4 4 4 4 4\n"
-                 "TYPE F F F F U\nCOUNT 1 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\n"
-                 "DATA ascii\r\n1924.064 -647.111 -119.4176 0 25547\r\n500 -20 700.5 4.2e-39 641\r\n")
+    p.write_text(
+        "# .PCD v.7 - Point Cloud Data file format\nFIELDS x y z rgb index\nSIZE 4 4 4 4 4\n"
+        "TYPE F F F F U\nCOUNT 1 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\n"
+        "DATA ascii\r\n1924.064 -647.111 -119.4176 0 25547\r\n500 -20 700.5 4.2e-39 641\r\n"
+    )
     pts, idx = cornell.read_point_cloud(p)
     assert pts.dtype == np.float32 and idx.tolist() == [25547, 641]
     np.testing.assert_allclose(pts, [[1.924064, -0.647111, -0.1194176], [0.5, -0.02, 0.7005]], rtol=1e-6)
@@ -197,8 +212,14 @@ def test_point_cloud_camera_optical_and_fitted_frames():
     depth = (0.6 + 0.4 * rng.random((480, 640))).astype(np.float32)
     depth[rng.random((480, 640)) < 0.2] = np.nan
     rows, cols = np.nonzero(np.isfinite(depth))
-    pts = np.stack([(cols - K.cx) * depth[rows, cols] / K.fx, (rows - K.cy) * depth[rows, cols] / K.fy,
-                    depth[rows, cols]], axis=1).astype(np.float32)
+    pts = np.stack(
+        [
+            (cols - K.cx) * depth[rows, cols] / K.fx,
+            (rows - K.cy) * depth[rows, cols] / K.fy,
+            depth[rows, cols],
+        ],
+        axis=1,
+    ).astype(np.float32)
     idx = rows * 640 + cols
     d1, cam1 = cornell.point_cloud_camera(pts, idx)
     assert cam1.frame == "optical" and np.array_equal(d1, depth, equal_nan=True)
@@ -210,7 +231,7 @@ def test_point_cloud_camera_optical_and_fitted_frames():
     np.testing.assert_allclose(d2[np.isfinite(d2)], depth[np.isfinite(depth)], atol=2e-4)
 
 
-# ------------------------------------------------------------------------------------------------------ round trip
+# ------------------------------------------------------------------------------------------------- round trip
 
 
 def _frame_with(rng: np.random.Generator, depth: bool, K: Intrinsics) -> Frame:
@@ -221,19 +242,32 @@ def _frame_with(rng: np.random.Generator, depth: bool, K: Intrinsics) -> Frame:
         d[:40, :30] = np.nan
     bg = Frame(rgb=rng.integers(0, 256, size=(480, 640, 3), dtype=np.uint8), depth=None, K=K)
     pos = rng.uniform(0, 600, size=(3, 4, 2))
-    return Frame(rgb=rgb, depth=d, K=K, positives=pos, negatives=pos[:1] + 0.1, background=bg,
-                 meta={"background": "pcdb_0099"})
+    return Frame(
+        rgb=rgb,
+        depth=d,
+        K=K,
+        positives=pos,
+        negatives=pos[:1] + 0.1,
+        background=bg,
+        meta={"background": "pcdb_0099"},
+    )
 
 
 def test_writer_reader_round_trip_exact(tmp_path):
     rng = np.random.default_rng(2)
     K = Intrinsics(fx=600.0, fy=601.0, cx=320.5, cy=238.25, width=640, height=480)
-    frames = {7: _frame_with(rng, True, K), 1234: _frame_with(rng, False, K), 1299: cornell.read_frame(ROOT, 1000)}
+    frames = {
+        7: _frame_with(rng, True, K),
+        1234: _frame_with(rng, False, K),
+        1299: cornell.read_frame(ROOT, 1000),
+    }
     frames[1299].negatives = np.zeros((0, 4, 2))
     frames[1234].background = frames[7].background  # one empty scene shared by two images, as in the release
     for image_id, f in frames.items():
         cornell.write_frame(tmp_path, f, image_id)
-    cornell.write_index(tmp_path, [(7, 3, "Mug", "pcdb_0099"), (1234, 4, "Toy_Car", "pcdb_0099"), (1299, 5, "Pen")])
+    cornell.write_index(
+        tmp_path, [(7, 3, "Mug", "pcdb_0099"), (1234, 4, "Toy_Car", "pcdb_0099"), (1299, 5, "Pen")]
+    )
     assert cornell.scan(tmp_path) == [7, 1234, 1299]
     assert (tmp_path / "00" / "pcd0007r.png").exists() and (tmp_path / "12" / "pcd1299cpos.txt").exists()
     assert not [p for p in tmp_path.rglob("*") if p.name.endswith(".tmp")]
@@ -250,7 +284,8 @@ def test_writer_reader_round_trip_exact(tmp_path):
     assert (g.meta["object_id"], g.meta["object_name"], g.meta["background"]) == (3, "Mug", "pcdb_0099")
     assert np.array_equal(g.background.rgb, frames[7].background.rgb)
     assert cornell.read_frame(tmp_path, 1299).meta["background"] is None
-    # point cloud → depth: without d.tiff the depth comes back from pcd0007.txt bit for bit, with its intrinsics
+    # point cloud → depth: without d.tiff the depth comes back from pcd0007.txt bit for bit, with its
+    # intrinsics
     (tmp_path / "00" / "pcd0007d.tiff").unlink()
     g = cornell.read_frame(tmp_path, 7)
     assert g.meta["depth_source"] == "point_cloud" and g.meta["point_cloud_frame"] == "optical"
@@ -275,11 +310,14 @@ def test_interrupted_write_leaves_the_old_file(tmp_path, monkeypatch):
         cornell.write_frame(tmp_path, g, 5)
     monkeypatch.undo()
     assert (tmp_path / "00" / "pcd0005cpos.txt").read_bytes() == before
-    assert sorted(p.name for p in (tmp_path / "00").iterdir()) == ["pcd0005cneg.txt", "pcd0005cpos.txt",
-                                                                    "pcd0005r.png"]
+    assert sorted(p.name for p in (tmp_path / "00").iterdir()) == [
+        "pcd0005cneg.txt",
+        "pcd0005cpos.txt",
+        "pcd0005r.png",
+    ]
 
 
-# ------------------------------------------------------------------------------------------ broken images and layout
+# ----------------------------------------------------------------------------------- broken images and layout
 
 
 def _copy_image(src_id: int, dst: Path) -> Path:
@@ -332,7 +370,9 @@ def test_flat_folder_is_accepted(tmp_path):
     for p in sorted((ROOT / "10").glob("pcd100[0-2]*")):
         (tmp_path / p.name).write_bytes(p.read_bytes())
     assert cornell.scan(tmp_path) == [1000, 1001, 1002]
-    assert np.array_equal(cornell.read_frame(tmp_path, 1001).positives, cornell.read_frame(ROOT, 1001).positives)
+    assert np.array_equal(
+        cornell.read_frame(tmp_path, 1001).positives, cornell.read_frame(ROOT, 1001).positives
+    )
 
 
 def test_inconsistent_index_is_an_error(tmp_path):
@@ -341,9 +381,11 @@ def test_inconsistent_index_is_an_error(tmp_path):
         cornell.read_index(tmp_path)
 
 
-# ------------------------------------------------------------------------------------------------ property tests
+# --------------------------------------------------------------------------------------------- property tests
 
-_SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+_SETTINGS = settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 
 
 def _read_or_format_error(path: Path, reader) -> None:
@@ -362,7 +404,9 @@ def test_random_bytes_only_raise_cornell_format_error(tmp_path, data):
     _read_or_format_error(p, cornell.read_point_cloud)
 
 
-_LINE_NOISE = st.sampled_from([b"", b"abc", b"1 2 3", b"nan nan", b"inf 1", b"\x00\xff", b"1e999 2", b"-0 +.5", b"\r"])
+_LINE_NOISE = st.sampled_from(
+    [b"", b"abc", b"1 2 3", b"nan nan", b"inf 1", b"\x00\xff", b"1e999 2", b"-0 +.5", b"\r"]
+)
 
 
 @_SETTINGS

@@ -1,4 +1,5 @@
-"""``python -m grasplib inspect``: the shared folder, a corrupted copy (exit 2, file named), a writer-made folder."""
+"""``python -m grasplib inspect``: the shared folder, a corrupted copy (exit 2, file named), a writer-made
+folder."""
 
 from __future__ import annotations
 
@@ -19,8 +20,13 @@ ROOT = paths.cornell_root()
 
 
 def _inspect(root: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "grasplib", "inspect", str(root)], capture_output=True, text=True,
-                          cwd=paths.REPO, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "grasplib", "inspect", str(root)],
+        capture_output=True,
+        text=True,
+        cwd=paths.REPO,
+        check=False,
+    )
 
 
 def _copy(dst: Path, pattern: str) -> None:
@@ -64,26 +70,45 @@ def test_inspect_reports_nan_rectangles_and_fails_on_a_corrupt_file(tmp_path):
     assert "pcd0103cneg.txt line" in r.stderr and "'12 oops'" in r.stderr
 
     cneg.unlink()
+    (tmp_path / "01" / "pcd0103r.png").unlink()
     png = tmp_path / "01" / "pcd0104r.png"
     png.write_bytes(png.read_bytes()[:1000])
     r = _inspect(tmp_path)
     assert r.returncode == 2 and "pcd0104r.png: truncated PNG" in r.stderr
+    png.unlink()
+    s = json.loads(_inspect(tmp_path).stdout)
+    assert s["images"] == 3 and s["label_files_without_image"] == [
+        "01/pcd0103cpos.txt",
+        "01/pcd0104cneg.txt",
+        "01/pcd0104cpos.txt",
+    ]
+    assert s["missing_label_files"] == []
 
 
 def test_inspect_writer_made_folder(tmp_path):
     rng = np.random.default_rng(5)
     for image_id, depth in ((3, True), (250, False)):
         d = (0.7 + 0.1 * rng.random((480, 640))).astype(np.float32) if depth else None
-        f = Frame(rgb=rng.integers(0, 256, (480, 640, 3), dtype=np.uint8), depth=d, K=KINECT_V1,
-                  positives=rng.uniform(0, 400, (2, 4, 2)), negatives=rng.uniform(0, 400, (1, 4, 2)),
-                  background=Frame(rgb=np.zeros((480, 640, 3), np.uint8), depth=None, K=KINECT_V1),
-                  meta={"background": "pcdb_0001"})
+        f = Frame(
+            rgb=rng.integers(0, 256, (480, 640, 3), dtype=np.uint8),
+            depth=d,
+            K=KINECT_V1,
+            positives=rng.uniform(0, 400, (2, 4, 2)),
+            negatives=rng.uniform(0, 400, (1, 4, 2)),
+            background=Frame(rgb=np.zeros((480, 640, 3), np.uint8), depth=None, K=KINECT_V1),
+            meta={"background": "pcdb_0001"},
+        )
         cornell.write_frame(tmp_path, f, image_id, point_cloud=False)
     cornell.write_index(tmp_path, [(3, 7, "Cube", "pcdb_0001"), (250, 8, "Ball", "pcdb_0001")])
     r = _inspect(tmp_path)
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
-    assert (s["images"], s["images_with_depth"], s["positive_rectangles"], s["negative_rectangles"]) == (2, 1, 4, 2)
+    assert (s["images"], s["images_with_depth"], s["positive_rectangles"], s["negative_rectangles"]) == (
+        2,
+        1,
+        4,
+        2,
+    )
     assert s["objects"]["names"] == {"7": "Cube", "8": "Ball"}
     assert s["backgrounds"] == {"count": 1, "images_with_background": 2, "missing": []}
 

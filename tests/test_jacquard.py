@@ -1,4 +1,5 @@
-"""Jacquard reader on the two shared objects: counts, LZW depth, and the angle / opening convention on the mask."""
+"""Jacquard reader on the two shared objects: counts, LZW depth, and the angle / opening convention on the
+mask."""
 
 from __future__ import annotations
 
@@ -72,7 +73,11 @@ def test_rectangles_lie_on_the_mask_and_the_jaws_start_off_it(views):
         assert line.any(axis=1).all()  # every opening crosses the object
         centre = rect.corners_to_centre(f.positives)[:, :2]
         assert _on_mask(f.object_ids, centre).mean() >= 0.75
-        variants = {"ours": p, "negated theta": p * [1, 1, -1, 1, 1], "w and h swapped": p[:, [0, 1, 2, 4, 3]]}
+        variants = {
+            "ours": p,
+            "negated theta": p * [1, 1, -1, 1, 1],
+            "w and h swapped": p[:, [0, 1, 2, 4, 3]],
+        }
         for name, q in variants.items():
             m = _on_mask(f.object_ids, _opening_line(rect.centre_to_corners(q)))
             ends_off[name].append(~m[:, [0, -1]])

@@ -20,7 +20,9 @@ def _check_partition(result, ids):
 
 
 @settings(max_examples=60, deadline=None)
-@given(ids=st.sets(st.integers(0, 9999), min_size=5, max_size=60), k=st.integers(2, 5), seed=st.integers(0, 99))
+@given(
+    ids=st.sets(st.integers(0, 9999), min_size=5, max_size=60), k=st.integers(2, 5), seed=st.integers(0, 99)
+)
 def test_image_wise_partition_and_determinism(ids, k, seed):
     ids = list(ids)
     result = splits.image_wise(ids, k, seed)
@@ -32,7 +34,9 @@ def test_image_wise_partition_and_determinism(ids, k, seed):
 
 
 @settings(max_examples=60, deadline=None)
-@given(groups=st.lists(st.integers(0, 12), min_size=6, max_size=60), k=st.integers(2, 4), seed=st.integers(0, 99))
+@given(
+    groups=st.lists(st.integers(0, 12), min_size=6, max_size=60), k=st.integers(2, 4), seed=st.integers(0, 99)
+)
 def test_object_wise_keeps_objects_together(groups, k, seed):
     if len(set(groups)) < k:
         with pytest.raises(ValueError, match="objects"):
@@ -65,14 +69,18 @@ def test_bad_arguments():
 def test_write_read_round_trip(tmp_path):
     ids, objects = list(range(20)), [i // 3 for i in range(20)]
     s = splits.object_wise(ids, objects, 3, seed=4)
-    p = splits.write_splits(tmp_path / "s.txt", s, dict(zip(ids, objects, strict=True)), header=["made in a test"])
+    p = splits.write_splits(
+        tmp_path / "s.txt", s, dict(zip(ids, objects, strict=True)), header=["made in a test"]
+    )
     assert p.read_text().startswith("# made in a test\n0000 0 ")
     got, obj = splits.read_splits(p)
     assert got == s and obj == dict(zip(ids, objects, strict=True))
 
 
-@pytest.mark.parametrize(("text", "what"), [("0001 2\n", "line 2"), ("0001 2 0\n0001 2 1\n", "twice"),
-                                            ("0001 2 0\n0002 2 2\n", "folds")])
+@pytest.mark.parametrize(
+    ("text", "what"),
+    [("0001 2\n", "line 2"), ("0001 2 0\n0001 2 1\n", "twice"), ("0001 2 0\n0002 2 2\n", "folds")],
+)
 def test_malformed_split_file(tmp_path, text, what):
     p = tmp_path / "bad.txt"
     p.write_text("# header\n" + text)

@@ -6,21 +6,21 @@ Layout of a root (the official release, and what :func:`write_frame` produces)::
     ROOT/NN/pcdNNNNcpos.txt   positive rectangles: 4 lines ``x y`` each (x = column, y = row, pixels)
     ROOT/NN/pcdNNNNcneg.txt   negative rectangles, same format
     ROOT/NN/pcdNNNN.txt       optional point cloud, PCD v0.7 ascii ``x y z rgb index`` in millimetres
-    ROOT/NN/pcdNNNNd.tiff     optional depth, float32 metres (not an original file: later work's derived depth)
+    ROOT/NN/pcdNNNNd.tiff     optional depth, float32 metres (not an original file: derived by later work)
     ROOT/backgrounds/pcdbXXXXr.png   empty-scene RGB images
     ROOT/z.txt                ``image_id object_id object_name background``, one line per labelled rectangle
     ROOT/backgroundMapping.txt  ``pcdNNNNr.png pcdb_XXXXr.png``, one line per image
 
-A flat folder (``ROOT/pcdNNNNr.png`` …) is accepted too. Corners follow :mod:`grasplib.rectangles`
-(``v0→v1`` is the closing direction). Everything malformed raises :class:`CornellFormatError`, whose message names
-the file, the line when there is one, and the problem; rectangles with a NaN vertex (present in the full release)
+A flat folder (``ROOT/pcdNNNNr.png`` …) is accepted too. Corners follow :mod:`grasplib.rectangles` (``v0→v1``
+is the closing direction). Everything malformed raises :class:`CornellFormatError`, whose message names the
+file, the line when there is one, and the problem; rectangles with a NaN vertex (present in the full release)
 are not an error: they are skipped and reported as ``(path, line, reason)``.
 
-Depth conventions found in the data (measured, see ``tests/test_cornell.py``): the released point clouds are in
-millimetres in a camera-centred frame that is *not* the optical frame (``x`` points forward); the ``d.tiff`` files
-of ``../shared/data/cornell`` hold the Euclidean distance ``sqrt(x²+y²+z²)/1000`` of those points (the ggcnn
-convention, i.e. range, not optical ``z``). :func:`point_cloud_camera` recovers the optical-axis depth and the
-intrinsics from a point cloud in either frame.
+Depth conventions found in the data (measured, see ``tests/test_cornell.py``): the released point clouds are
+in millimetres in a camera-centred frame that is *not* the optical frame (``x`` points forward); the
+``d.tiff`` files of ``../shared/data/cornell`` hold the Euclidean distance ``sqrt(x²+y²+z²)/1000`` of those
+points (the ggcnn convention, i.e. range, not optical ``z``). :func:`point_cloud_camera` recovers the
+optical-axis depth and the intrinsics from a point cloud in either frame.
 """
 
 from __future__ import annotations
@@ -43,18 +43,19 @@ from ..frame import Frame
 
 IMAGE_SHAPE = (480, 640)  # rows, cols of the Cornell release
 PCD_FIELDS = ("x", "y", "z", "rgb", "index")
-# A point cloud whose points already satisfy u = fx X/Z + cx, v = fy Y/Z + cy to this RMS (pixels) is taken to be
-# in the optical camera frame, and its depth is its z exactly; otherwise the camera pose is fitted (DLT).
+# A point cloud whose points already satisfy u = fx X/Z + cx, v = fy Y/Z + cy to this RMS (pixels) is taken
+# to be in the optical camera frame and its depth is its z exactly; otherwise the camera pose is fitted (DLT).
 OPTICAL_FRAME_RMS_PX = 0.75
 
 Skipped = tuple[str, int, str]  # (file, line, reason)
 
 
 class CornellFormatError(ValueError):
-    """Malformed Cornell-layout input; the message names the file, the line (when there is one) and the problem."""
+    """Malformed Cornell-layout input; the message names the file, the line (when there is one) and the
+    problem."""
 
 
-# --------------------------------------------------------------------------------------------------------- helpers
+# ---------------------------------------------------------------------------------------------------- helpers
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 _NAN = re.compile(r"[+-]?nan", re.IGNORECASE)
@@ -73,7 +74,9 @@ def _text_lines(data: bytes, path: Path) -> list[str]:
     try:
         text = data.decode("ascii")
     except UnicodeDecodeError as e:
-        raise CornellFormatError(f"{path}: not ASCII text (byte {e.start} is 0x{data[e.start]:02x})") from None
+        raise CornellFormatError(
+            f"{path}: not ASCII text (byte {e.start} is 0x{data[e.start]:02x})"
+        ) from None
     return re.split(r"\r\n|\r|\n", text)
 
 
@@ -105,7 +108,8 @@ def _relative(path: Path, root: Path) -> str:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then ``os.replace`` it: never a half-written file."""
+    """Write ``data`` to a temporary file beside ``path``, then ``os.replace`` it: never a half-written
+    file."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -117,28 +121,29 @@ def _atomic_write(path: Path, data: bytes) -> None:
         raise
 
 
-# ------------------------------------------------------------------------------------------------------ rectangles
+# ------------------------------------------------------------------------------------------------- rectangles
 
 
 def read_rectangles(path: Path | str) -> tuple[np.ndarray, list[Skipped]]:
     """Read a ``cpos.txt`` / ``cneg.txt`` label file.
 
-    Four lines ``x y`` per rectangle (x = column, y = row, pixels; the vertex order of the file, which is the corner
-    order of :mod:`grasplib.rectangles`, Jiang 2011 §III). CRLF, LF or CR line ends; blank lines (e.g. trailing ones)
-    are ignored; the line numbers reported count every line of the file from 1.
+    Four lines ``x y`` per rectangle (x = column, y = row, pixels; the vertex order of the file, which is the
+    corner order of :mod:`grasplib.rectangles`, Jiang 2011 §III). CRLF, LF or CR line ends; blank lines (e.g.
+    trailing ones) are ignored; the line numbers reported count every line of the file from 1.
 
     Returns
     -------
     corners : (N, 4, 2) float64
         The rectangles without any NaN vertex, in file order.
     skipped : list of (file, line, reason)
-        One entry per rectangle with a NaN vertex (the full release holds some); ``line`` is its first vertex line.
+        One entry per rectangle with a NaN vertex (the full release holds some); ``line`` is its first vertex
+        line.
 
     Raises
     ------
     CornellFormatError
-        Non-ASCII bytes, a line that is not two numbers, an infinite value, or a vertex count that is not a multiple
-        of 4 (the message names the file and the line of the incomplete rectangle).
+        Non-ASCII bytes, a line that is not two numbers, an infinite value, or a vertex count that is not a
+        multiple of 4 (the message names the file and the line of the incomplete rectangle).
     """
     path = Path(path)
     vertices: list[tuple[float, float]] = []
@@ -162,31 +167,36 @@ def read_rectangles(path: Path | str) -> tuple[np.ndarray, list[Skipped]]:
     corners = np.array(vertices, dtype=np.float64).reshape(-1, 4, 2)
     has_nan = np.isnan(corners).any(axis=(1, 2))
     skipped = [
-        (str(path), line_of[4 * i], f"NaN vertex in the rectangle on lines {line_of[4 * i]}–{line_of[4 * i + 3]}")
+        (
+            str(path),
+            line_of[4 * i],
+            f"NaN vertex in the rectangle on lines {line_of[4 * i]}–{line_of[4 * i + 3]}",
+        )
         for i in np.flatnonzero(has_nan)
     ]
     return corners[~has_nan], skipped
 
 
 def format_rectangles(corners: np.ndarray) -> str:
-    """Corners ``(N, 4, 2)`` → label-file text, four ``x y`` lines per rectangle, numbers in ``repr`` precision so
-    :func:`read_rectangles` reads back the same float64 values bit for bit. Non-finite corners raise ValueError."""
+    """Corners ``(N, 4, 2)`` → label-file text, four ``x y`` lines per rectangle, numbers in ``repr``
+    precision so :func:`read_rectangles` reads back the same float64 values bit for bit. Non-finite corners
+    raise ValueError."""
     c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
     if not np.all(np.isfinite(c)):
         raise ValueError("rectangle corners must be finite to be written (NaN would be skipped on reading)")
     return "".join(f"{x!r} {y!r}\n" for x, y in c.reshape(-1, 2).tolist())
 
 
-# ------------------------------------------------------------------------------------------------------ point cloud
+# ------------------------------------------------------------------------------------------------ point cloud
 
 
 def read_point_cloud(path: Path | str, shape: tuple[int, int] = IMAGE_SHAPE) -> tuple[np.ndarray, np.ndarray]:
     """Read a Cornell point cloud ``pcdNNNN.txt`` (PCD v0.7, ``DATA ascii``).
 
-    The header (``FIELDS x y z rgb index``, ``POINTS n`` …) is optional; without one the columns are taken to be
-    ``x y z rgb index``. Coordinates in the files are **millimetres** (the release's values are several hundred to
-    about two thousand); they are returned in **metres**. The ``index`` column is the linear pixel index of the
-    point in the ``shape`` image: ``row = index // shape[1]``, ``col = index % shape[1]``.
+    The header (``FIELDS x y z rgb index``, ``POINTS n`` …) is optional; without one the columns are taken to
+    be ``x y z rgb index``. Coordinates in the files are **millimetres** (the release's values are several
+    hundred to about two thousand); they are returned in **metres**. The ``index`` column is the linear pixel
+    index of the point in the ``shape`` image: ``row = index // shape[1]``, ``col = index % shape[1]``.
 
     Returns
     -------
@@ -198,9 +208,9 @@ def read_point_cloud(path: Path | str, shape: tuple[int, int] = IMAGE_SHAPE) -> 
     Raises
     ------
     CornellFormatError
-        A binary PCD, missing ``x y z index`` fields, a row with the wrong number of columns or a non-number, a
-        ``POINTS`` count that disagrees with the rows (a truncated file), an index that is not an integer inside
-        the image or that repeats.
+        A binary PCD, missing ``x y z index`` fields, a row with the wrong number of columns or a non-number,
+        a ``POINTS`` count that disagrees with the rows (a truncated file), an index that is not an integer
+        inside the image or that repeats.
     """
     path = Path(path)
     data = _read_bytes(path)
@@ -228,7 +238,9 @@ def read_point_cloud(path: Path | str, shape: tuple[int, int] = IMAGE_SHAPE) -> 
             declared_points = int(rest[0])
         elif word == "DATA":
             if rest != ["ascii"]:
-                raise CornellFormatError(f"{path} line {k + 1}: only 'DATA ascii' PCD files are read, got {line!r}")
+                raise CornellFormatError(
+                    f"{path} line {k + 1}: only 'DATA ascii' PCD files are read, got {line!r}"
+                )
             first = k + 1
             break
         elif word not in ("VERSION", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT"):
@@ -249,13 +261,15 @@ def read_point_cloud(path: Path | str, shape: tuple[int, int] = IMAGE_SHAPE) -> 
             t = line.split()
             if t and (len(t) != ncols or any(_parse_number(x) is None for x in t)):
                 raise CornellFormatError(
-                    f"{path} line {k}: expected {ncols} numbers '{' '.join(fields)}', got {line.strip()[:80]!r}"
+                    f"{path} line {k}: expected {ncols} numbers '{' '.join(fields)}', "
+                    f"got {line.strip()[:80]!r}"
                 )
         raise CornellFormatError(f"{path}: point data is not a table of {ncols} numbers per row")
     table = values.reshape(-1, ncols)
     if declared_points is not None and declared_points != len(table):
         raise CornellFormatError(
-            f"{path}: the header says POINTS {declared_points} but the file holds {len(table)} rows (truncated?)"
+            f"{path}: the header says POINTS {declared_points} but the file holds {len(table)} rows "
+            "(truncated?)"
         )
     index = table[:, fields.index("index")]
     n_pixels = int(shape[0]) * int(shape[1])
@@ -277,12 +291,13 @@ def read_point_cloud(path: Path | str, shape: tuple[int, int] = IMAGE_SHAPE) -> 
 
 @dataclass(frozen=True)
 class PointCloudCamera:
-    """What :func:`point_cloud_camera` recovered: the intrinsics, the pose of the file frame in the camera, and the fit.
+    """What :func:`point_cloud_camera` recovered: the intrinsics, the pose of the file frame in the camera,
+    and the fit.
 
-    ``rotation`` (3×3) and ``translation`` (3,) metres map a file point ``X`` to the optical camera frame
-    ``R X + t``; ``frame`` is ``"optical"`` (identity, the file already satisfies the pinhole model) or
-    ``"fitted"`` (direct linear transform); ``rms_px`` the reprojection RMS error in pixels; ``points`` how many
-    points were used.
+    ``rotation`` (3×3) and ``translation`` (3,) metres map a file point ``X`` to the optical camera frame ``R
+    X + t``; ``frame`` is ``"optical"`` (identity, the file already satisfies the pinhole model) or
+    ``"fitted"`` (direct linear transform); ``rms_px`` the reprojection RMS error in pixels; ``points`` how
+    many points were used.
     """
 
     K: Intrinsics
@@ -294,7 +309,8 @@ class PointCloudCamera:
 
 
 def _fit_pinhole(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
-    """Least squares ``u = fx X/Z + cx``, ``v = fy Y/Z + cy`` → ``(fx, fy, cx, cy)`` and the RMS residual (px)."""
+    """Least squares ``u = fx X/Z + cx``, ``v = fy Y/Z + cy`` → ``(fx, fy, cx, cy)`` and the RMS residual
+    (px)."""
     a, b = xyz[:, 0] / xyz[:, 2], xyz[:, 1] / xyz[:, 2]
     (fx, cx), *_ = np.linalg.lstsq(np.column_stack([a, np.ones_like(a)]), u, rcond=None)
     (fy, cy), *_ = np.linalg.lstsq(np.column_stack([b, np.ones_like(b)]), v, rcond=None)
@@ -303,7 +319,8 @@ def _fit_pinhole(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndar
 
 
 def _fit_dlt(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Direct linear transform (Hartley & Zisserman §7.1, normalised) → ``K`` (3×3), ``R`` (3×3), ``t`` (3,)."""
+    """Direct linear transform (Hartley & Zisserman §7.1, normalised) → ``K`` (3×3), ``R`` (3×3), ``t``
+    (3,)."""
     mean, scale = xyz.mean(0), np.sqrt(3) / np.mean(np.linalg.norm(xyz - xyz.mean(0), axis=1))
     T3 = np.diag([scale, scale, scale, 1.0])
     T3[:3, 3] = -scale * mean
@@ -325,16 +342,17 @@ def _fit_dlt(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray,
     return K / K[2, 2], R, t
 
 
-def point_cloud_camera(points: np.ndarray, pixel_index: np.ndarray, shape: tuple[int, int] = IMAGE_SHAPE,
-                       max_points: int = 20000) -> tuple[np.ndarray, PointCloudCamera]:
+def point_cloud_camera(
+    points: np.ndarray, pixel_index: np.ndarray, shape: tuple[int, int] = IMAGE_SHAPE, max_points: int = 20000
+) -> tuple[np.ndarray, PointCloudCamera]:
     """Depth map (optical-axis distance) and intrinsics from a point cloud whose points know their pixel.
 
-    If the points already satisfy the pinhole model in their own frame (``u = fx·X/Z + cx``, ``v = fy·Y/Z + cy``
-    by least squares, RMS ≤ ``OPTICAL_FRAME_RMS_PX``) — as the clouds :func:`write_frame` writes do — the depth is
-    their ``z`` exactly (:func:`grasplib.camera.points_to_depth`). Otherwise (the released Cornell clouds are
-    camera-centred with ``x`` forward) the projection ``P = K [R | t]`` is fitted by the normalised DLT on up to
-    ``max_points`` evenly spaced points and the depth is the optical ``z`` of ``R X + t``. Points with a non-finite
-    coordinate are ignored.
+    If the points already satisfy the pinhole model in their own frame (``u = fx·X/Z + cx``, ``v = fy·Y/Z +
+    cy`` by least squares, RMS ≤ ``OPTICAL_FRAME_RMS_PX``) — as the clouds :func:`write_frame` writes do — the
+    depth is their ``z`` exactly (:func:`grasplib.camera.points_to_depth`). Otherwise (the released Cornell
+    clouds are camera-centred with ``x`` forward) the projection ``P = K [R | t]`` is fitted by the normalised
+    DLT on up to ``max_points`` evenly spaced points and the depth is the optical ``z`` of ``R X + t``. Points
+    with a non-finite coordinate are ignored.
 
     Returns
     -------
@@ -348,7 +366,9 @@ def point_cloud_camera(points: np.ndarray, pixel_index: np.ndarray, shape: tuple
     ok = np.all(np.isfinite(pts), axis=1)
     pts, idx = pts[ok], idx[ok]
     if len(pts) < 6:
-        raise CornellFormatError(f"a point cloud needs at least 6 finite points to fit a camera, got {len(pts)}")
+        raise CornellFormatError(
+            f"a point cloud needs at least 6 finite points to fit a camera, got {len(pts)}"
+        )
     u, v = (idx % shape[1]).astype(float), (idx // shape[1]).astype(float)
     step = max(1, len(pts) // max_points)
     sub = slice(None, None, step)
@@ -364,7 +384,9 @@ def point_cloud_camera(points: np.ndarray, pixel_index: np.ndarray, shape: tuple
     proj = cam[sub] @ Km.T
     res = np.concatenate([proj[:, 0] / proj[:, 2] - u[sub], proj[:, 1] / proj[:, 2] - v[sub]])
     rms = float(np.sqrt(np.mean(res**2)))
-    K = Intrinsics(float(Km[0, 0]), float(Km[1, 1]), float(Km[0, 2]), float(Km[1, 2]), width=cols, height=rows)
+    K = Intrinsics(
+        float(Km[0, 0]), float(Km[1, 1]), float(Km[0, 2]), float(Km[1, 2]), width=cols, height=rows
+    )
     depth = points_to_depth(cam, idx, shape)
     return depth, PointCloudCamera(K, R, t, "fitted", rms, int(len(pts[sub])))
 
@@ -372,8 +394,8 @@ def point_cloud_camera(points: np.ndarray, pixel_index: np.ndarray, shape: tuple
 def format_point_cloud(depth: np.ndarray, K: Intrinsics) -> str:
     """Depth ``H×W`` float32 metres → PCD v0.7 ascii text in the optical camera frame, millimetres.
 
-    One row ``x y z rgb index`` per pixel with a finite, positive depth (others are omitted, so they read back as
-    NaN); ``rgb`` is 0 as in the release; numbers in ``repr`` precision, so the depth read back through
+    One row ``x y z rgb index`` per pixel with a finite, positive depth (others are omitted, so they read back
+    as NaN); ``rgb`` is 0 as in the release; numbers in ``repr`` precision, so the depth read back through
     :func:`read_point_cloud` and :func:`point_cloud_camera` equals ``depth`` bit for bit.
     """
     depth = np.asarray(depth, dtype=np.float32)
@@ -385,15 +407,18 @@ def format_point_cloud(depth: np.ndarray, K: Intrinsics) -> str:
         "# .PCD v.7 - Point Cloud Data file format\nFIELDS x y z rgb index\nSIZE 4 4 4 4 4\nTYPE F F F F U\n"
         f"COUNT 1 1 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA ascii\n"
     )
-    rows = "".join(f"{x!r} {y!r} {z!r} 0 {i}\n" for (x, y, z), i in zip(pts.tolist(), idx.tolist(), strict=True))
+    rows = "".join(
+        f"{x!r} {y!r} {z!r} 0 {i}\n" for (x, y, z), i in zip(pts.tolist(), idx.tolist(), strict=True)
+    )
     return header + rows
 
 
-# ------------------------------------------------------------------------------------------------- images and depth
+# ------------------------------------------------------------------------------------------- images and depth
 
 
 def _read_png(path: Path) -> np.ndarray:
-    """An 8-bit PNG → uint8 ``H×W×3`` RGB; a missing, truncated or undecodable file raises CornellFormatError."""
+    """An 8-bit PNG → uint8 ``H×W×3`` RGB; a missing, truncated or undecodable file raises
+    CornellFormatError."""
     data = _read_bytes(path)
     if not data.startswith(b"\x89PNG\r\n\x1a\n"):
         raise CornellFormatError(f"{path}: not a PNG file (bad signature)")
@@ -413,10 +438,11 @@ def _encode_png(rgb: np.ndarray) -> bytes:
 
 
 def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> np.ndarray:
-    """A ``d.tiff`` depth map → float32 metres ``H×W``; non-finite and non-positive values become NaN (missing).
+    """A ``d.tiff`` depth map → float32 metres ``H×W``; non-finite and non-positive values become NaN
+    (missing).
 
-    ``shape`` (rows, cols), when given, is the shape the map must have (the RGB image's). An unreadable TIFF, an
-    integer or multi-channel image, or a wrong shape raises :class:`CornellFormatError` naming the file.
+    ``shape`` (rows, cols), when given, is the shape the map must have (the RGB image's). An unreadable TIFF,
+    an integer or multi-channel image, or a wrong shape raises :class:`CornellFormatError` naming the file.
     """
     path = Path(path)
     data = _read_bytes(path)
@@ -427,9 +453,13 @@ def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> n
     if depth.size == 0:
         raise CornellFormatError(f"{path}: unreadable TIFF (no image data)")
     if depth.ndim != 2 or depth.dtype.kind != "f":
-        raise CornellFormatError(f"{path}: expected a 2-D float depth map in metres, got {depth.dtype} {depth.shape}")
+        raise CornellFormatError(
+            f"{path}: expected a 2-D float depth map in metres, got {depth.dtype} {depth.shape}"
+        )
     if shape is not None and depth.shape != tuple(shape):
-        raise CornellFormatError(f"{path}: depth shape {depth.shape} does not match the RGB image {tuple(shape)}")
+        raise CornellFormatError(
+            f"{path}: depth shape {depth.shape} does not match the RGB image {tuple(shape)}"
+        )
     depth = depth.astype(np.float32)
     depth[~(np.isfinite(depth) & (depth > 0))] = np.nan
     return depth
@@ -441,7 +471,7 @@ def _encode_tiff(depth: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
-# ------------------------------------------------------------------------------------------------------------ index
+# ------------------------------------------------------------------------------------------------------ index
 
 
 @dataclass(frozen=True)
@@ -454,11 +484,12 @@ class IndexEntry:
 
 
 def read_index(root: Path | str) -> dict[int, IndexEntry]:
-    """Read ``ROOT/z.txt`` and ``ROOT/backgroundMapping.txt`` (either may be absent) → ``{image_id: IndexEntry}``.
+    """Read ``ROOT/z.txt`` and ``ROOT/backgroundMapping.txt`` (either may be absent) → ``{image_id:
+    IndexEntry}``.
 
-    ``z.txt`` has one line ``image_id object_id object_name background`` per labelled rectangle (the background
-    column may be absent); the lines of one image must agree. ``backgroundMapping.txt`` has ``pcdNNNNr.png
-    pcdb_XXXXr.png`` per image; where both files name a background they must agree.
+    ``z.txt`` has one line ``image_id object_id object_name background`` per labelled rectangle (the
+    background column may be absent); the lines of one image must agree. ``backgroundMapping.txt`` has
+    ``pcdNNNNr.png pcdb_XXXXr.png`` per image; where both files name a background they must agree.
     """
     root = Path(root)
     entries: dict[int, IndexEntry] = {}
@@ -470,12 +501,15 @@ def read_index(root: Path | str) -> dict[int, IndexEntry]:
                 continue
             if len(t) not in (3, 4) or not t[0].isdigit() or not t[1].lstrip("-").isdigit():
                 raise CornellFormatError(
-                    f"{z} line {no}: expected 'image_id object_id object_name background', got {line.strip()!r}"
+                    f"{z} line {no}: expected 'image_id object_id object_name background', "
+                    f"got {line.strip()!r}"
                 )
             e = IndexEntry(int(t[1]), t[2], t[3] if len(t) == 4 else None)
             old = entries.setdefault(int(t[0]), e)
             if old != e:
-                raise CornellFormatError(f"{z} line {no}: image {t[0]} was listed before as {old}, now as {e}")
+                raise CornellFormatError(
+                    f"{z} line {no}: image {t[0]} was listed before as {old}, now as {e}"
+                )
     bm = root / "backgroundMapping.txt"
     if bm.exists():
         for no, line in enumerate(_text_lines(_read_bytes(bm), bm), start=1):
@@ -491,7 +525,8 @@ def read_index(root: Path | str) -> dict[int, IndexEntry]:
             old = entries.get(image_id, IndexEntry(None, None, None))
             if old.background not in (None, background):
                 raise CornellFormatError(
-                    f"{bm} line {no}: image {image_id:04d} has background {background}, z.txt says {old.background}"
+                    f"{bm} line {no}: image {image_id:04d} has background {background}, "
+                    f"z.txt says {old.background}"
                 )
             entries[image_id] = IndexEntry(old.object_id, old.object_name, background)
     return entries
@@ -510,10 +545,10 @@ class IndexRow:
 def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
     """Write ``ROOT/z.txt`` and (when some row has a background) ``ROOT/backgroundMapping.txt``, atomically.
 
-    ``rows`` are :class:`IndexRow` or tuples ``(image_id, object_id, object_name[, background])``, one per image
-    (the release repeats a line per rectangle; :func:`read_index` reads either). Names must be non-empty and hold
-    no whitespace; ``background`` is a name like ``"pcdb_0002"`` whose image :func:`write_background` writes.
-    Lines are sorted by image id.
+    ``rows`` are :class:`IndexRow` or tuples ``(image_id, object_id, object_name[, background])``, one per
+    image (the release repeats a line per rectangle; :func:`read_index` reads either). Names must be non-empty
+    and hold no whitespace; ``background`` is a name like ``"pcdb_0002"`` whose image :func:`write_background`
+    writes. Lines are sorted by image id.
     """
     root = Path(root)
     rows = sorted((r if isinstance(r, IndexRow) else IndexRow(*r) for r in rows), key=lambda r: r.image_id)
@@ -537,8 +572,12 @@ def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
 
 def _background_candidates(root: Path, name: str) -> list[Path]:
     compact = name.replace("_", "")
-    return [root / "backgrounds" / f"{compact}r.png", root / "backgrounds" / f"{name}r.png",
-            root / f"{compact}r.png", root / f"{name}r.png"]
+    return [
+        root / "backgrounds" / f"{compact}r.png",
+        root / "backgrounds" / f"{name}r.png",
+        root / f"{compact}r.png",
+        root / f"{name}r.png",
+    ]
 
 
 def write_background(root: Path | str, name: str, rgb: np.ndarray) -> Path:
@@ -548,17 +587,20 @@ def write_background(root: Path | str, name: str, rgb: np.ndarray) -> Path:
     return path
 
 
-# ----------------------------------------------------------------------------------------------------------- frames
+# ----------------------------------------------------------------------------------------------------- frames
 
 
 def scan(root: Path | str) -> list[int]:
-    """Sorted image ids of a Cornell-layout root: ``ROOT/NN/pcdNNNNr.png`` (folder ``NN`` = id // 100) or a flat
-    ``ROOT/pcdNNNNr.png``. An image in the wrong ``NN`` folder or present twice raises CornellFormatError."""
+    """Sorted image ids of a Cornell-layout root: ``ROOT/NN/pcdNNNNr.png`` (folder ``NN`` = id // 100) or a
+    flat ``ROOT/pcdNNNNr.png``. An image in the wrong ``NN`` folder or present twice raises
+    CornellFormatError."""
     root = Path(root)
     if not root.is_dir():
         raise CornellFormatError(f"{root}: not a folder")
     found: dict[int, Path] = {}
-    for p in sorted(root.glob("pcd[0-9][0-9][0-9][0-9]r.png")) + sorted(root.glob("*/pcd[0-9][0-9][0-9][0-9]r.png")):
+    for p in sorted(root.glob("pcd[0-9][0-9][0-9][0-9]r.png")) + sorted(
+        root.glob("*/pcd[0-9][0-9][0-9][0-9]r.png")
+    ):
         image_id = int(_ID_RE.fullmatch(p.name).group(1))
         if p.parent != root and p.parent.name != _folder_name(image_id):
             raise CornellFormatError(
@@ -591,25 +633,30 @@ def _nominal_intrinsics(shape: tuple[int, int]) -> Intrinsics:
 def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | None = None) -> Frame:
     """Read one image of a Cornell-layout root as a :class:`~grasplib.frame.Frame`.
 
-    ``rgb`` from ``pcdNNNNr.png`` (BGR → RGB). ``depth`` float32 metres from ``pcdNNNNd.tiff`` when present, else
-    from the point cloud ``pcdNNNN.txt`` (optical-axis depth, :func:`point_cloud_camera`), else ``None``. ``K``
-    fitted to the point cloud when there is one, else the nominal Kinect v1 intrinsics (:data:`camera.KINECT_V1`).
-    ``positives`` / ``negatives`` from ``cpos.txt`` / ``cneg.txt`` (an absent file means none; it is listed in
-    ``meta["missing"]``). ``background`` the empty-scene Frame (RGB only) named by ``index`` (default
-    :func:`read_index` of ``root``) when its image exists.
+    ``rgb`` from ``pcdNNNNr.png`` (BGR → RGB). ``depth`` float32 metres from ``pcdNNNNd.tiff`` when present,
+    else from the point cloud ``pcdNNNN.txt`` (optical-axis depth, :func:`point_cloud_camera`), else ``None``.
+    ``K`` fitted to the point cloud when there is one, else the nominal Kinect v1 intrinsics
+    (:data:`camera.KINECT_V1`). ``positives`` / ``negatives`` from ``cpos.txt`` / ``cneg.txt`` (an absent file
+    means none; it is listed in ``meta["missing"]``). ``background`` the empty-scene Frame (RGB only) named by
+    ``index`` (default :func:`read_index` of ``root``) when its image exists.
 
-    ``meta``: ``image_id``, ``object_id``, ``object_name``, ``background`` (name or None), ``sources`` (file role →
-    path relative to ``root``, None if absent), ``skipped`` (``(file, line, reason)`` with relative files),
-    ``missing`` (relative label files absent), ``depth_source`` (``"d.tiff"``, ``"point_cloud"`` or None),
-    ``intrinsics`` (``"point_cloud"`` or ``"kinect_v1_nominal"``) and, with a point cloud, ``point_cloud_frame``
-    and ``point_cloud_rms_px``.
+    ``meta``: ``image_id``, ``object_id``, ``object_name``, ``background`` (name or None), ``sources`` (file
+    role → path relative to ``root``, None if absent), ``skipped`` (``(file, line, reason)`` with relative
+    files), ``missing`` (relative label files absent), ``depth_source`` (``"d.tiff"``, ``"point_cloud"`` or
+    None), ``intrinsics`` (``"point_cloud"`` or ``"kinect_v1_nominal"``) and, with a point cloud,
+    ``point_cloud_frame`` and ``point_cloud_rms_px``.
     """
     root = Path(root)
     image_id = int(image_id)
     folder = _image_folder(root, image_id)
     stem = folder / _stem(image_id)
-    files = {"rgb": Path(f"{stem}r.png"), "depth": Path(f"{stem}d.tiff"), "point_cloud": Path(f"{stem}.txt"),
-             "positives": Path(f"{stem}cpos.txt"), "negatives": Path(f"{stem}cneg.txt")}
+    files = {
+        "rgb": Path(f"{stem}r.png"),
+        "depth": Path(f"{stem}d.tiff"),
+        "point_cloud": Path(f"{stem}.txt"),
+        "positives": Path(f"{stem}cpos.txt"),
+        "negatives": Path(f"{stem}cneg.txt"),
+    }
     rgb = _read_png(files["rgb"])
     shape = rgb.shape[:2]
     meta: dict = {"image_id": image_id}
@@ -622,7 +669,9 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
         except CornellFormatError as e:
             raise CornellFormatError(f"{files['point_cloud']}: {e}") from None
         K, depth_source = cam.K, "point_cloud"
-        meta.update(intrinsics="point_cloud", point_cloud_frame=cam.frame, point_cloud_rms_px=round(cam.rms_px, 4))
+        meta.update(
+            intrinsics="point_cloud", point_cloud_frame=cam.frame, point_cloud_rms_px=round(cam.rms_px, 4)
+        )
     if files["depth"].exists():
         depth, depth_source = read_depth_tiff(files["depth"], shape), "d.tiff"
     labels, skipped, missing = {}, [], []
@@ -639,23 +688,39 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
     if entry.background is not None:
         for p in _background_candidates(root, entry.background):
             if p.exists():
-                background = Frame(rgb=_read_png(p), depth=None, K=K,
-                                   meta={"image_id": entry.background, "source": _relative(p, root)})
+                background = Frame(
+                    rgb=_read_png(p),
+                    depth=None,
+                    K=K,
+                    meta={"image_id": entry.background, "source": _relative(p, root)},
+                )
                 break
     meta.update(
-        object_id=entry.object_id, object_name=entry.object_name, background=entry.background,
+        object_id=entry.object_id,
+        object_name=entry.object_name,
+        background=entry.background,
         background_found=background is not None if entry.background is not None else None,
         sources={role: (_relative(p, root) if p.exists() else None) for role, p in files.items()},
-        skipped=skipped, missing=missing, depth_source=depth_source,
+        skipped=skipped,
+        missing=missing,
+        depth_source=depth_source,
     )
     if depth is not None and depth.shape != shape:  # read_depth_tiff checks the TIFF; this guards the cloud
         raise CornellFormatError(f"{files['point_cloud']}: depth shape {depth.shape} does not match {shape}")
-    return Frame(rgb=rgb, depth=depth, K=K, positives=labels["positives"], negatives=labels["negatives"],
-                 background=background, meta=meta)
+    return Frame(
+        rgb=rgb,
+        depth=depth,
+        K=K,
+        positives=labels["positives"],
+        negatives=labels["negatives"],
+        background=background,
+        meta=meta,
+    )
 
 
 def iter_frames(root: Path | str) -> Iterator[Frame]:
-    """Every image of ``root`` in :func:`scan` order, as :func:`read_frame` Frames (the index is read once)."""
+    """Every image of ``root`` in :func:`scan` order, as :func:`read_frame` Frames (the index is read
+    once)."""
     root = Path(root)
     index = read_index(root)
     for image_id in scan(root):
@@ -665,21 +730,26 @@ def iter_frames(root: Path | str) -> Iterator[Frame]:
 def write_frame(root: Path | str, frame: Frame, image_id: int, point_cloud: bool = True) -> dict[str, Path]:
     """Write ``frame`` into the Cornell layout under ``root``; :func:`read_frame` reads it back exactly.
 
-    Writes ``ROOT/NN/pcdNNNNr.png`` (lossless), ``cpos.txt`` / ``cneg.txt`` (``repr`` precision: read back bit for
-    bit; empty files when there are no rectangles), and when ``frame.depth`` is not None ``pcdNNNNd.tiff``
+    Writes ``ROOT/NN/pcdNNNNr.png`` (lossless), ``cpos.txt`` / ``cneg.txt`` (``repr`` precision: read back bit
+    for bit; empty files when there are no rectangles), and when ``frame.depth`` is not None ``pcdNNNNd.tiff``
     (float32 metres, tifffile) plus, if ``point_cloud``, ``pcdNNNN.txt`` (PCD v0.7 ascii, millimetres, optical
-    camera frame of ``frame.K``, pixels with NaN or non-positive depth omitted). A depth or point-cloud file left
-    from an earlier write of the same id that this frame does not have is removed. If ``frame.background`` is set it
-    is written with :func:`write_background` under ``frame.meta["background"]`` (default ``pcdb_NNNN``); the link
-    from image to background and the object id / name are the index's job: call :func:`write_index` once for the
-    root. Every file is written atomically (temporary name in the same folder, then ``os.replace``).
+    camera frame of ``frame.K``, pixels with NaN or non-positive depth omitted). A depth or point-cloud file
+    left from an earlier write of the same id that this frame does not have is removed. If
+    ``frame.background`` is set it is written with :func:`write_background` under ``frame.meta["background"]``
+    (default ``pcdb_NNNN``); the link from image to background and the object id / name are the index's job:
+    call :func:`write_index` once for the root. Every file is written atomically (temporary name in the same
+    folder, then ``os.replace``).
 
     Returns the written paths by role (``rgb``, ``positives``, ``negatives``, ``depth``, ``point_cloud``,
     ``background``).
     """
     root = Path(root)
     stem = root / _folder_name(image_id) / _stem(image_id)
-    out = {"rgb": Path(f"{stem}r.png"), "positives": Path(f"{stem}cpos.txt"), "negatives": Path(f"{stem}cneg.txt")}
+    out = {
+        "rgb": Path(f"{stem}r.png"),
+        "positives": Path(f"{stem}cpos.txt"),
+        "negatives": Path(f"{stem}cneg.txt"),
+    }
     _atomic_write(out["rgb"], _encode_png(frame.rgb))
     _atomic_write(out["positives"], format_rectangles(frame.positives).encode("ascii"))
     _atomic_write(out["negatives"], format_rectangles(frame.negatives).encode("ascii"))

@@ -3,11 +3,11 @@
 Reads every image of ``ROOT`` with :func:`grasplib.datasets.cornell.read_frame` (so every file is checked) and
 prints, with sorted keys: ``images``, ``images_with_depth`` (and ``depth_sources``), ``positive_rectangles``,
 ``negative_rectangles``, ``skipped_rectangles`` (``count`` and ``where``: ``{file, line, reason}`` with files
-relative to ``ROOT``), ``missing_label_files``, ``objects`` (``count`` of distinct object ids among the images,
-``names`` id → name from ``z.txt``, ``images_without_object``), ``backgrounds`` (``count`` of distinct
-background images found, ``images_with_background``, ``missing`` names that ``z.txt`` /
-``backgroundMapping.txt`` give but whose image is absent). Malformed input exits with status 2 and the reader's
-message (file, line, problem) on stderr.
+relative to ``ROOT``), ``missing_label_files``, ``label_files_without_image``, ``objects`` (``count`` of
+distinct object ids among the images, ``names`` id → name from ``z.txt``, ``images_without_object``),
+``backgrounds`` (``count`` of distinct background images found, ``images_with_background``, ``missing`` names
+that ``z.txt`` / ``backgroundMapping.txt`` give but whose image is absent). Malformed input exits with status
+2 and the reader's message (file, line, problem) on stderr.
 """
 
 from __future__ import annotations
@@ -19,6 +19,19 @@ from pathlib import Path
 
 from ..cli import UserError
 from . import cornell
+
+
+def _orphan_label_files(root: Path, ids: set[int]) -> list[str]:
+    """Label files (``pcdNNNNcpos.txt`` / ``cneg.txt``) whose image ``pcdNNNNr.png`` is absent: not read,
+    listed."""
+    found = sorted(root.glob("pcd[0-9][0-9][0-9][0-9]c*.txt")) + sorted(
+        root.glob("*/pcd[0-9][0-9][0-9][0-9]c*.txt")
+    )
+    return sorted(
+        p.relative_to(root).as_posix()
+        for p in found
+        if p.name[-8:] in ("cpos.txt", "cneg.txt") and int(p.name[3:7]) not in ids
+    )
 
 
 def describe(root: Path | str) -> dict:
@@ -65,10 +78,17 @@ def describe(root: Path | str) -> dict:
         "negative_rectangles": n_neg,
         "skipped_rectangles": {"count": len(skipped), "where": skipped},
         "missing_label_files": sorted(missing_labels),
-        "objects": {"count": len(names), "names": {str(k): v for k, v in sorted(names.items())},
-                    "images_without_object": without_object},
-        "backgrounds": {"count": len(backgrounds_found), "images_with_background": with_background,
-                        "missing": sorted(backgrounds_missing)},
+        "label_files_without_image": _orphan_label_files(root, set(ids)),
+        "objects": {
+            "count": len(names),
+            "names": {str(k): v for k, v in sorted(names.items())},
+            "images_without_object": without_object,
+        },
+        "backgrounds": {
+            "count": len(backgrounds_found),
+            "images_with_background": with_background,
+            "missing": sorted(backgrounds_missing),
+        },
     }
 
 

@@ -2,12 +2,13 @@
 
 Jiang et al. report both: *image-wise* (a test image's object may appear, in another pose, in training) and
 *object-wise* (all images of an object are in the same fold, so the test objects are unseen). Both use
-scikit-learn's ``KFold`` / ``GroupKFold`` with ``shuffle=True`` and the given seed, applied to the ids in sorted
-order, so the folds depend only on the set of ids, ``k`` and ``seed``.
+scikit-learn's ``KFold`` / ``GroupKFold`` with ``shuffle=True`` and the given seed, applied to the ids in
+sorted order, so the folds depend only on the set of ids, ``k`` and ``seed``.
 
 Split files (``data/splits/*.txt``) are plain text: ``#`` comment lines (how the file was made), then one line
-``image_id object_id fold`` per image, where ``fold`` is the fold whose *test* set holds the image. Regenerate the
-committed Cornell splits with ``python -m grasplib.datasets.splits`` (``tests/test_splits.py`` checks they match).
+``image_id object_id fold`` per image, where ``fold`` is the fold whose *test* set holds the image. Regenerate
+the committed Cornell splits with ``python -m grasplib.datasets.splits`` (``tests/test_splits.py`` checks they
+match).
 """
 
 from __future__ import annotations
@@ -50,12 +51,13 @@ def image_wise(ids: Sequence[int], k: int = DEFAULT_K, seed: int = DEFAULT_SEED)
     return [(sorted(a[tr].tolist()), sorted(a[te].tolist())) for tr, te in folds]
 
 
-def object_wise(ids: Sequence[int], object_ids: Sequence[int], k: int = DEFAULT_K,
-                seed: int = DEFAULT_SEED) -> list[Split]:
+def object_wise(
+    ids: Sequence[int], object_ids: Sequence[int], k: int = DEFAULT_K, seed: int = DEFAULT_SEED
+) -> list[Split]:
     """Object-wise k-fold: ``GroupKFold(k, shuffle=True, random_state=seed)`` grouped by ``object_ids``.
 
-    ``object_ids[i]`` is the object of ``ids[i]``. All images of one object fall in the same test fold. Returns
-    ``k`` pairs ``(train_ids, test_ids)`` (sorted lists of int).
+    ``object_ids[i]`` is the object of ``ids[i]``. All images of one object fall in the same test fold.
+    Returns ``k`` pairs ``(train_ids, test_ids)`` (sorted lists of int).
     """
     a = _unique_ints(ids)
     g = np.asarray([int(o) for o in object_ids], dtype=np.int64)
@@ -81,9 +83,11 @@ def fold_of(splits: Sequence[Split]) -> dict[int, int]:
     return out
 
 
-def write_splits(path: Path | str, splits: Sequence[Split], object_ids: dict[int, int],
-                 header: Sequence[str] = ()) -> Path:
-    """Write ``splits`` as ``image_id object_id fold`` lines (sorted by id) after ``#`` comment ``header`` lines.
+def write_splits(
+    path: Path | str, splits: Sequence[Split], object_ids: dict[int, int], header: Sequence[str] = ()
+) -> Path:
+    """Write ``splits`` as ``image_id object_id fold`` lines (sorted by id) after ``#`` comment ``header``
+    lines.
 
     ``object_ids`` maps each image id to its object id (written for the reader's information and checks).
     The file is written atomically (temporary name, then ``os.replace``).
@@ -100,10 +104,11 @@ def write_splits(path: Path | str, splits: Sequence[Split], object_ids: dict[int
 
 
 def read_splits(path: Path | str) -> tuple[list[Split], dict[int, int]]:
-    """Read a split file → ``(splits, object_ids)``: ``k`` pairs ``(train_ids, test_ids)`` and ``{id: object}``.
+    """Read a split file → ``(splits, object_ids)``: ``k`` pairs ``(train_ids, test_ids)`` and ``{id:
+    object}``.
 
-    Raises ValueError naming the file and line for anything but comments and ``image_id object_id fold`` lines,
-    a repeated image, or a fold number that leaves a fold empty.
+    Raises ValueError naming the file and line for anything but comments and ``image_id object_id fold``
+    lines, a repeated image, or a fold number that leaves a fold empty.
     """
     path = Path(path)
     folds: dict[int, int] = {}
@@ -126,7 +131,8 @@ def read_splits(path: Path | str) -> tuple[list[Split], dict[int, int]]:
 
 
 def cornell_splits(root: Path | str, k: int = DEFAULT_K, seed: int = DEFAULT_SEED) -> dict[str, list[Split]]:
-    """Image-wise and object-wise splits of the images of a Cornell-layout root (object ids from its ``z.txt``)."""
+    """Image-wise and object-wise splits of the images of a Cornell-layout root (object ids from its
+    ``z.txt``)."""
     from . import cornell
 
     ids = cornell.scan(root)
@@ -138,8 +144,9 @@ def cornell_splits(root: Path | str, k: int = DEFAULT_K, seed: int = DEFAULT_SEE
     return {"image_wise": image_wise(ids, k, seed), "object_wise": object_wise(ids, objects, k, seed)}
 
 
-def write_cornell_splits(root: Path | str, out_dir: Path | str, k: int = DEFAULT_K,
-                         seed: int = DEFAULT_SEED) -> list[Path]:
+def write_cornell_splits(
+    root: Path | str, out_dir: Path | str, k: int = DEFAULT_K, seed: int = DEFAULT_SEED
+) -> list[Path]:
     """Write ``cornell_image_wise_{k}fold.txt`` and ``cornell_object_wise_{k}fold.txt`` into ``out_dir``."""
     from . import cornell
 
@@ -161,10 +168,16 @@ def write_cornell_splits(root: Path | str, out_dir: Path | str, k: int = DEFAULT
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m grasplib.datasets.splits",
-                                     description="write the image-wise and object-wise k-fold splits of Cornell")
-    parser.add_argument("--root", type=Path, default=None, help="Cornell-layout folder (default: paths.cornell_root())")
-    parser.add_argument("--out", type=Path, default=paths.DATA / "splits", help="output folder (default data/splits)")
+    parser = argparse.ArgumentParser(
+        prog="python -m grasplib.datasets.splits",
+        description="write the image-wise and object-wise k-fold splits of Cornell",
+    )
+    parser.add_argument(
+        "--root", type=Path, default=None, help="Cornell-layout folder (default: paths.cornell_root())"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=paths.DATA / "splits", help="output folder (default data/splits)"
+    )
     parser.add_argument("--k", type=int, default=DEFAULT_K)
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED)
     args = parser.parse_args(argv)
