@@ -375,6 +375,22 @@ def test_flat_folder_is_accepted(tmp_path):
     )
 
 
+def test_index_round_trip_with_scene_names(tmp_path):
+    rows = [(12, 5, "Mug", "pcdb_0012"), (3, "clutter_007", "Mug+Ball", None), (40, 6, "Ball", "pcdb_0012")]
+    cornell.write_index(tmp_path, rows)
+    assert (tmp_path / "z.txt").read_text().splitlines()[0] == "0003 clutter_007 Mug+Ball"
+    assert cornell.read_index(tmp_path) == {
+        3: cornell.IndexEntry("clutter_007", "Mug+Ball", None),
+        12: cornell.IndexEntry(5, "Mug", "pcdb_0012"),
+        40: cornell.IndexEntry(6, "Ball", "pcdb_0012"),
+    }
+    for bad in [(1, 2, "two words"), (1, "a b", "x"), (1, 2, "Café"), (1, 2, "")]:
+        with pytest.raises(ValueError, match="printable ASCII"):
+            cornell.write_index(tmp_path, [bad])
+    with pytest.raises(ValueError, match="more than one row"):
+        cornell.write_index(tmp_path, [(1, 2, "a"), (1, 3, "b")])
+
+
 def test_inconsistent_index_is_an_error(tmp_path):
     (tmp_path / "z.txt").write_text("0100 26 Remote_Controller pcdb_0013\n0100 27 Stapler pcdb_0013\n")
     with pytest.raises(CornellFormatError, match="z.txt line 2"):

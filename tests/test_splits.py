@@ -51,6 +51,18 @@ def test_object_wise_keeps_objects_together(groups, k, seed):
     assert splits.object_wise(ids[::-1], groups[::-1], k, seed) == result
 
 
+def test_object_wise_with_scene_names_round_trips(tmp_path):
+    ids = list(range(12))
+    objects = ["clutter_a", "clutter_a", 3, 3, 4, "clutter_b", 5, 5, 6, 7, 7, 8]
+    result = splits.object_wise(ids, objects, 3, seed=0)
+    obj = dict(zip(ids, objects, strict=True))
+    _check_partition(result, ids)
+    for train, test in result:
+        assert not {str(obj[i]) for i in train} & {str(obj[i]) for i in test}
+    got, got_obj = splits.read_splits(splits.write_splits(tmp_path / "s.txt", result, obj))
+    assert got == result and got_obj == obj
+
+
 def test_seed_changes_the_image_wise_folds():
     ids = list(range(40))
     assert splits.image_wise(ids, 5, 0) == splits.image_wise(ids, 5, 0)

@@ -448,7 +448,7 @@ def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> n
     data = _read_bytes(path)
     try:
         depth = tifffile.imread(io.BytesIO(data))
-    except Exception as e:  # noqa: BLE001 — tifffile/imagecodecs raise many types on corrupt input; all mean "corrupt"
+    except Exception as e:  # noqa: BLE001 — tifffile/imagecodecs raise many types, all meaning "corrupt"
         raise CornellFormatError(f"{path}: unreadable TIFF ({type(e).__name__}: {e})") from None
     if depth.size == 0:
         raise CornellFormatError(f"{path}: unreadable TIFF (no image data)")
@@ -476,9 +476,13 @@ def _encode_tiff(depth: np.ndarray) -> bytes:
 
 @dataclass(frozen=True)
 class IndexEntry:
-    """What ``z.txt`` / ``backgroundMapping.txt`` say about one image (``None`` where they say nothing)."""
+    """What ``z.txt`` / ``backgroundMapping.txt`` say about one image (``None`` where they say nothing).
 
-    object_id: int | None
+    ``object_id`` is an int in the release; any other token (e.g. a simulated clutter scene's name) is kept as
+    a str.
+    """
+
+    object_id: int | str | None
     object_name: str | None
     background: str | None  # e.g. "pcdb_0013"
 
@@ -499,12 +503,13 @@ def read_index(root: Path | str) -> dict[int, IndexEntry]:
             t = line.split()
             if not t:
                 continue
-            if len(t) not in (3, 4) or not t[0].isdigit() or not t[1].lstrip("-").isdigit():
+            if len(t) not in (3, 4) or not t[0].isdigit():
                 raise CornellFormatError(
                     f"{z} line {no}: expected 'image_id object_id object_name background', "
                     f"got {line.strip()!r}"
                 )
-            e = IndexEntry(int(t[1]), t[2], t[3] if len(t) == 4 else None)
+            object_id = int(t[1]) if re.fullmatch(r"-?\d+", t[1]) else t[1]
+            e = IndexEntry(object_id, t[2], t[3] if len(t) == 4 else None)
             old = entries.setdefault(int(t[0]), e)
             if old != e:
                 raise CornellFormatError(
@@ -537,7 +542,7 @@ class IndexRow:
     """One image's line for :func:`write_index`."""
 
     image_id: int
-    object_id: int
+    object_id: int | str
     object_name: str
     background: str | None = None
 
@@ -546,9 +551,10 @@ def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
     """Write ``ROOT/z.txt`` and (when some row has a background) ``ROOT/backgroundMapping.txt``, atomically.
 
     ``rows`` are :class:`IndexRow` or tuples ``(image_id, object_id, object_name[, background])``, one per
-    image (the release repeats a line per rectangle; :func:`read_index` reads either). Names must be non-empty
-    and hold no whitespace; ``background`` is a name like ``"pcdb_0002"`` whose image :func:`write_background`
-    writes. Lines are sorted by image id.
+    image (the release repeats a line per rectangle; :func:`read_index` reads either). ``object_id`` is an int
+    (the release) or a str token (read back as a str unless it is all digits). Names and ids must be non-empty
+    printable ASCII without whitespace; ``background`` is a name like ``"pcdb_0002"`` whose image
+    :func:`write_background` writes. Lines are sorted by image id.
     """
     root = Path(root)
     rows = sorted((r if isinstance(r, IndexRow) else IndexRow(*r) for r in rows), key=lambda r: r.image_id)
@@ -557,12 +563,15 @@ def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
         raise ValueError("write_index: an image id appears in more than one row")
     z_lines, bm_lines = [], []
     for r in rows:
-        for name in (r.object_name, r.background):
-            if name is not None and (not name or any(c.isspace() for c in name)):
-                raise ValueError(f"write_index: names must be non-empty without whitespace, got {name!r}")
+        for name in (str(r.object_id), r.object_name, r.background):
+            if name is not None and not re.fullmatch(r"[!-~]+", name):
+                raise ValueError(
+                    f"write_index: ids and names must be non-empty printable ASCII without whitespace, "
+                    f"got {name!r} (image {r.image_id})"
+                )
         stem = _stem(r.image_id)
         tail = f" {r.background}" if r.background is not None else ""
-        z_lines.append(f"{stem[3:]} {int(r.object_id)} {r.object_name}{tail}\n")
+        z_lines.append(f"{stem[3:]} {r.object_id} {r.object_name}{tail}\n")
         if r.background is not None:
             bm_lines.append(f"{stem}r.png {r.background}r.png\n")
     _atomic_write(root / "z.txt", "".join(z_lines).encode("ascii"))

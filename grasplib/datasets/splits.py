@@ -52,19 +52,24 @@ def image_wise(ids: Sequence[int], k: int = DEFAULT_K, seed: int = DEFAULT_SEED)
 
 
 def object_wise(
-    ids: Sequence[int], object_ids: Sequence[int], k: int = DEFAULT_K, seed: int = DEFAULT_SEED
+    ids: Sequence[int], object_ids: Sequence[int | str], k: int = DEFAULT_K, seed: int = DEFAULT_SEED
 ) -> list[Split]:
     """Object-wise k-fold: ``GroupKFold(k, shuffle=True, random_state=seed)`` grouped by ``object_ids``.
 
-    ``object_ids[i]`` is the object of ``ids[i]``. All images of one object fall in the same test fold.
-    Returns ``k`` pairs ``(train_ids, test_ids)`` (sorted lists of int).
+    ``object_ids[i]`` is the object of ``ids[i]`` (an int, or any hashable label such as a scene name). All
+    images of one object fall in the same test fold. Returns ``k`` pairs ``(train_ids, test_ids)`` (sorted
+    lists of int).
     """
     a = _unique_ints(ids)
-    g = np.asarray([int(o) for o in object_ids], dtype=np.int64)
-    if g.shape != a.shape:
-        raise ValueError(f"object_ids has {len(g)} entries for {len(a)} image ids")
+    labels = list(object_ids)
+    if len(labels) != len(a):
+        raise ValueError(f"object_ids has {len(labels)} entries for {len(a)} image ids")
     order = np.argsort(a, kind="stable")
-    a, g = a[order], g[order]
+    a = a[order]
+    if all(isinstance(o, int | np.integer) for o in labels):
+        g = np.asarray(labels, dtype=np.int64)[order]
+    else:  # names (e.g. simulated clutter scenes): grouped as strings
+        g = np.asarray([str(o) for o in labels])[order]
     n_objects = len(np.unique(g))
     if not 2 <= k <= n_objects:
         raise ValueError(f"object-wise k-fold needs 2 ≤ k ≤ {n_objects} objects, got k={k}")
@@ -84,7 +89,7 @@ def fold_of(splits: Sequence[Split]) -> dict[int, int]:
 
 
 def write_splits(
-    path: Path | str, splits: Sequence[Split], object_ids: dict[int, int], header: Sequence[str] = ()
+    path: Path | str, splits: Sequence[Split], object_ids: dict[int, int | str], header: Sequence[str] = ()
 ) -> Path:
     """Write ``splits`` as ``image_id object_id fold`` lines (sorted by id) after ``#`` comment ``header``
     lines.
@@ -95,7 +100,10 @@ def write_splits(
     path = Path(path)
     folds = fold_of(splits)
     lines = [f"# {h}" for h in header]
-    lines += [f"{i:04d} {int(object_ids[i])} {folds[i]}" for i in sorted(folds)]
+    for i in sorted(folds):
+        if not re.fullmatch(r"[!-~]+", str(object_ids[i])):
+            raise ValueError(f"object id {object_ids[i]!r} of image {i} is not a printable token")
+    lines += [f"{i:04d} {object_ids[i]} {folds[i]}" for i in sorted(folds)]
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text("\n".join(lines) + "\n")
@@ -103,7 +111,7 @@ def write_splits(
     return path
 
 
-def read_splits(path: Path | str) -> tuple[list[Split], dict[int, int]]:
+def read_splits(path: Path | str) -> tuple[list[Split], dict[int, int | str]]:
     """Read a split file → ``(splits, object_ids)``: ``k`` pairs ``(train_ids, test_ids)`` and ``{id:
     object}``.
 
@@ -112,13 +120,15 @@ def read_splits(path: Path | str) -> tuple[list[Split], dict[int, int]]:
     """
     path = Path(path)
     folds: dict[int, int] = {}
-    objects: dict[int, int] = {}
+    objects: dict[int, int | str] = {}
     for no, line in enumerate(path.read_text().splitlines(), start=1):
         if not line.strip() or line.startswith("#"):
             continue
-        if not re.fullmatch(r"\d+ -?\d+ \d+", line.strip()):
+        if not re.fullmatch(r"\d+ \S+ \d+", line.strip()):
             raise ValueError(f"{path} line {no}: expected 'image_id object_id fold', got {line!r}")
-        i, o, f = (int(t) for t in line.split())
+        i_, o_, f_ = line.split()
+        i, f = int(i_), int(f_)
+        o = int(o_) if re.fullmatch(r"-?\d+", o_) else o_
         if i in folds:
             raise ValueError(f"{path} line {no}: image {i} listed twice")
         folds[i], objects[i] = f, o
