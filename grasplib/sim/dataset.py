@@ -41,15 +41,16 @@ class BuildPlan:
     """What a build makes: ``single`` single-object scenes and ``clutter`` scenes of 2–8 objects from ``seed``;
     candidate counts per object; ``rounds`` of extra candidates when an image lacks ``min_positives`` Good or
     ``min_negatives`` never-succeeding rectangles; ``clutter_test_share`` of clutter scenes made of test objects.
-    The default sizes leave a margin above issue #3's 320 / 80 images for scenes below the label quota."""
+    The default sizes leave a margin above issue #3's 320 / 80 images for scenes below the label quota.
+    Rounds after the first sample only what is missing (antipodal pairs for positives, random for negatives)."""
 
     seed: int = 3
-    single: int = 360
-    clutter: int = 90
-    antipodal: int = 12
-    random: int = 8
-    clutter_antipodal: int = 5
-    clutter_random: int = 3
+    single: int = 340
+    clutter: int = 85
+    antipodal: int = 10
+    random: int = 6
+    clutter_antipodal: int = 4
+    clutter_random: int = 2
     rounds: int = 3
     min_positives: int = 3
     min_negatives: int = 5
@@ -108,12 +109,17 @@ def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
     try:
         camera, ideal = frame.meta["camera"], frame.meta["ideal_depth"]
         per = (plan.antipodal, plan.random) if kind == "single" else (plan.clutter_antipodal, plan.clutter_random)
-        cconf = lab.CandidateConfig(antipodal_per_object=per[0], random_per_object=per[1])
         labeller = lab.Labeller(world, bodies, camera, ideal)
         candidates: list[dict] = []
         rounds = 0
+        pos = neg = 0
         while rounds < plan.rounds:
             rng = np.random.default_rng([spec.noise_seed, 101, rounds])
+            # later rounds sample only what is missing: antipodal pairs for positives, random rectangles for negatives
+            a, r = per
+            if rounds > 0:
+                a, r = (a if pos < plan.min_positives else 0), (r if neg < plan.min_negatives else 0)
+            cconf = lab.CandidateConfig(antipodal_per_object=a, random_per_object=r)
             new = lab.sample_candidates(ideal, frame.object_ids, frame.K, rng, cconf)
             rounds += 1
             for c in new:
@@ -182,6 +188,8 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
             raise UserError(f"{paths.relative(plan_file)} was built with {old}; this build asks for {plan}: "
                             "use another --out or the same parameters")
     _atomic_write(plan_file, (json.dumps(asdict(plan), sort_keys=True, indent=1) + "\n").encode())
+    for stale in sorted((out / "scenes").glob(".*.tmp")):  # a killed build's unfinished write
+        stale.unlink()
     todo = [(k, i) for k, i in jobs(plan) if not (out / "scenes" / f"{scene_name(k, i)}.json.gz").is_file()]
     done = len(jobs(plan)) - len(todo)
     bar = tqdm(total=len(jobs(plan)), initial=done, disable=not progress, unit="scene", desc="labelling")
@@ -340,6 +348,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     b.add_argument("--random", type=int, default=d.random, help="random candidates per object (single)")
     b.add_argument("--clutter-antipodal", type=int, default=d.clutter_antipodal)
     b.add_argument("--clutter-random", type=int, default=d.clutter_random)
+    b.add_argument("--rounds", type=int, default=d.rounds, help="candidate rounds at most per scene")
     b.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: all cores)")
     b.add_argument("--scheduler", default=None, help="Dask distributed scheduler address (tcp://host:port)")
     b.add_argument("--no-progress", action="store_true")
@@ -360,12 +369,12 @@ def run(args: argparse.Namespace) -> int:
     from ..cli import UserError
 
     if args.action == "build":
-        for flag in ("single", "clutter", "antipodal", "random", "workers"):
+        for flag in ("single", "clutter", "antipodal", "random", "workers", "rounds"):
             if getattr(args, flag) < 0:
                 raise UserError(f"--{flag} must be >= 0, got {getattr(args, flag)}")
         plan = BuildPlan(seed=args.seed, single=args.single, clutter=args.clutter, antipodal=args.antipodal,
                          random=args.random, clutter_antipodal=args.clutter_antipodal,
-                         clutter_random=args.clutter_random)
+                         clutter_random=args.clutter_random, rounds=args.rounds)
         result = build(plan, args.out, workers=args.workers, scheduler=args.scheduler,
                        progress=not args.no_progress)
     elif args.action == "export":

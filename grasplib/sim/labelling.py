@@ -67,14 +67,14 @@ class TrialConfig:
     pregrasp: float = 0.10
     approach_time: float = 0.3
     dwell_time: float = 0.1
-    close_time: float = 0.3
+    close_time: float = 0.25
     lift: float = 0.20
     lift_time: float = 0.4
-    shake_time: float = 0.5
+    shake_time: float = 0.4
     shake_amplitude: float = 0.02
     shake_angle: float = 15.0
     shake_frequency: float = 3.0
-    hold_time: float = 0.25
+    hold_time: float = 0.2
     grasp_depth: float = 0.02
     table_clearance: float = 0.004
     held_height: float = 0.10
