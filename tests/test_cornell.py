@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from grasplib import paths
-from grasplib.camera import Intrinsics
+from grasplib.camera import KINECT_V1, Intrinsics, depth_to_points
 from grasplib.datasets import cornell
 from grasplib.datasets.cornell import CornellFormatError
 from grasplib.frame import Frame
@@ -80,6 +80,21 @@ def test_shared_depth_is_range_of_the_point_cloud():
     i = 25547
     assert depth[i // 640, i % 640] == pytest.approx(
         np.linalg.norm([1924.064, -647.111, -119.4176]) / 1000, abs=1e-6
+    )
+
+
+def test_range_to_depth_known_answer():
+    K = Intrinsics(fx=500.0, fy=400.0, cx=2.0, cy=1.0, width=5, height=3)
+    z = np.full((3, 5), 1.5, np.float32)
+    z[0, 0] = np.nan
+    pts = depth_to_points(z.astype(float), K)
+    got = cornell.range_to_depth(np.linalg.norm(pts, axis=-1), K)
+    assert got.dtype == np.float32 and np.isnan(got[0, 0])
+    np.testing.assert_allclose(got[1:], 1.5, rtol=1e-7)
+    # the corner of a Kinect image: range exceeds depth by 26 %
+    r = np.ones((480, 640))
+    assert cornell.range_to_depth(r, KINECT_V1)[0, 0] == pytest.approx(
+        1 / np.sqrt(1 + (319.5 / 525) ** 2 + (239.5 / 525) ** 2)
     )
 
 

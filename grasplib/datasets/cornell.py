@@ -16,10 +16,14 @@ is the closing direction). Everything malformed raises :class:`CornellFormatErro
 file, the line when there is one, and the problem; rectangles with a NaN vertex (present in the full release)
 are not an error: they are skipped and reported as ``(path, line, reason)``.
 
-Depth conventions found in the data (measured, see ``tests/test_cornell.py``): the released point clouds are
-in millimetres in a camera-centred frame that is *not* the optical frame (``x`` points forward); the
-``d.tiff`` files of ``../shared/data/cornell`` hold the Euclidean distance ``sqrt(x²+y²+z²)/1000`` of those
-points (the ggcnn convention, i.e. range, not optical ``z``). :func:`point_cloud_camera` recovers the
+Depth conventions found in the data (see ``tests/test_cornell.py``): the released point clouds are in
+millimetres, and not in the optical camera frame — the one line of ``pcd0100.txt`` quoted publicly, ``1924.064
+-647.111 -119.4176 0 25547``, has its largest coordinate in ``x`` (roughly the viewing direction) for a pixel
+in the top-right of the image. The ``d.tiff`` files of ``../shared/data/cornell`` hold the Euclidean norm
+``sqrt(x²+y²+z²)/1000`` of those points (ggcnn's conversion; at that pixel they equal it to float32
+precision), i.e. the *range* from the camera, not the optical-axis depth ``z`` that :mod:`grasplib.camera`
+assumes; :func:`range_to_depth` converts (range exceeds depth by up to 26 % at the corners with Kinect
+intrinsics). :func:`read_frame` returns ``d.tiff`` as stored; :func:`point_cloud_camera` recovers the
 optical-axis depth and the intrinsics from a point cloud in either frame.
 """
 
@@ -463,6 +467,19 @@ def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> n
     depth = depth.astype(np.float32)
     depth[~(np.isfinite(depth) & (depth > 0))] = np.nan
     return depth
+
+
+def range_to_depth(range_map: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Range (Euclidean distance from the camera centre, metres, ``H×W``) → optical-axis depth ``z`` (metres).
+
+    ``z = r / sqrt(1 + ((u - cx) / fx)² + ((v - cy) / fy)²)`` for pixel ``(u = col, v = row)`` under the
+    pinhole ``K``. The shared Cornell ``d.tiff`` files store range (see the module docstring). float32 out,
+    NaN stays NaN.
+    """
+    r = np.asarray(range_map, dtype=np.float64)
+    rows, cols = np.indices(r.shape)
+    scale = np.sqrt(1.0 + ((cols - K.cx) / K.fx) ** 2 + ((rows - K.cy) / K.fy) ** 2)
+    return (r / scale).astype(np.float32)
 
 
 def _encode_tiff(depth: np.ndarray) -> bytes:
