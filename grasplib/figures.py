@@ -29,12 +29,12 @@ def savefig(fig: plt.Figure, name: str, dpi: int = 110, folder: Path | None = No
 
 
 def draw_rectangles(ax: plt.Axes, corners: np.ndarray, plate=PLATE_COLOUR, opening=OPENING_COLOUR,
-                    lw: float = 1.6, alpha: float = 1.0) -> plt.Axes:
+                    lw: float = 1.6, alpha: float = 1.0, ls: str = "-") -> plt.Axes:
     """Draw grasping rectangles ``(N, 4, 2)`` in Jiang's colours: plate edges ``v1→v2``, ``v3→v0`` in blue,
     opening edges ``v0→v1``, ``v2→v3`` in red."""
     for c in rect._as_corners(corners):
         for a, b, colour in ((0, 1, opening), (1, 2, plate), (2, 3, opening), (3, 0, plate)):
-            ax.plot([c[a, 0], c[b, 0]], [c[a, 1], c[b, 1]], color=colour, lw=lw, alpha=alpha,
+            ax.plot([c[a, 0], c[b, 0]], [c[a, 1], c[b, 1]], color=colour, lw=lw, alpha=alpha, ls=ls,
                     solid_capstyle="round")
     return ax
 
