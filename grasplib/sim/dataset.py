@@ -169,7 +169,13 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 def jobs(plan: BuildPlan) -> list[tuple[str, int]]:
-    return [("single", i) for i in range(plan.single)] + [("clutter", i) for i in range(plan.clutter)]
+    """The scenes of a plan in build order: clutter scenes interleaved evenly among the single ones, so that a
+    build stopped early holds both kinds in proportion (the files do not depend on the order)."""
+    single = [("single", i) for i in range(plan.single)]
+    clutter = [("clutter", i) for i in range(plan.clutter)]
+    keyed = [((i + 0.5) / max(plan.single, 1), 0, j) for i, j in enumerate(single)]
+    keyed += [((i + 0.5) / max(plan.clutter, 1), 1, j) for i, j in enumerate(clutter)]
+    return [j for *_, j in sorted(keyed)]
 
 
 def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler: str | None = None,
