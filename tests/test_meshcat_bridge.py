@@ -1,0 +1,145 @@
+"""The PyBullet → meshcat bridge, checked without a browser: exported HTML is parsed back into meshcat commands."""
+
+import base64
+import re
+from dataclasses import replace
+
+import numpy as np
+import pybullet as p
+import pytest
+import umsgpack
+
+from grasplib.sim import meshcat_bridge as mb
+from grasplib.sim import trials as T
+from grasplib.sim.robot import load_panda
+from grasplib.sim.world import create_world
+
+
+def _commands(html: str) -> list[dict]:
+    """The drawing commands a static meshcat HTML file embeds (base64 msgpack blobs)."""
+    blobs = re.findall(r'data:application/octet-binary;base64,([A-Za-z0-9+/=]+)"', html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def test_exported_html_holds_the_recorded_animation_of_the_trial(tmp_path):
+    setup = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=1.0))
+    rec = mb.record(fps=10)
+    o = T.run_trial(T.SceneSpec((T.primitive("cube"),), seed=5), "oracle", setup, observer=rec.observer)
+    assert o.held and rec.frames > 20
+    path = mb.export_html(rec, tmp_path / "trial.html")
+    html = path.read_text()
+    assert "MeshCat.Viewer" in html and "<script" in html  # the viewer itself is embedded: self-contained
+    cmds = _commands(html)
+    anims = [c for c in cmds if c["type"] == "set_animation"]
+    assert len(anims) == 1
+    clips = {a["path"]: a["clip"] for a in anims[0]["animations"]}
+    # every body drawn (table, floor, Panda, cube) has its links animated, frame by frame
+    for body_path in rec.paths.values():
+        assert any(k.startswith(body_path + "/") for k in clips), body_path
+        drawn = [c for c in cmds if c["type"] == "set_object" and c["path"].startswith(body_path + "/")]
+        assert drawn, f"no geometry under {body_path}"
+    panda = [v for v in rec.paths.values() if "panda" in v][0]
+    assert sum(k.startswith(panda + "/") for k in clips) == 13  # base + 12 links
+    for clip in clips.values():
+        tracks = {t["name"]: t for t in clip["tracks"]}
+        assert set(tracks) == {".position", ".quaternion"}
+        assert len(tracks[".position"]["keys"]) == rec.frames
+    # the cube's own track shows the lift: it ends well above where it started
+    cube = [v for v in rec.paths.values() if v.endswith("_body") and "body00" not in v]
+    z = [[k["value"][2] for k in next(t for t in clips[c + "/link00"]["tracks"] if t["name"] == ".position")["keys"]]
+         for c in cube]
+    assert any(zz[-1] - zz[0] > 0.15 for zz in z)
+
+
+def test_shapes_are_placed_where_pybullet_has_them():
+    """Every drawn link's collision geometry, moved by the bridge's transforms, fills PyBullet's own AABB."""
+    world = create_world()
+    try:
+        c = world.client
+        robot = load_panda(c)
+        robot.reset(np.array(robot.config.rest) + np.array([0.3, 0.2, -0.2, 0.3, 0.4, -0.3, 0.5]))
+        q = T.primitive("marker")
+        body = T.spawn_primitive(c, q, (0.05, 0.02), 0.7)
+        vis = mb.offline_visualizer()
+        mb.show(vis, c, [robot.body, body], detail="collision")
+        for b in (robot.body, body):
+            boxes: dict[int, list[np.ndarray]] = {}
+            for link, geom, _, com_T_shape in mb.body_shapes(c, b, detail="collision"):
+                world_T_com, _ = mb._com_frame(c, b, link)
+                T_ = world_T_com @ com_T_shape
+                if isinstance(geom, mb.g.TriangularMeshGeometry):
+                    local = np.asarray(geom.vertices, float)
+                elif isinstance(geom, mb.g.Cylinder):  # three.js cylinder: along +y
+                    r, h = geom.radiusTop, geom.height
+                    local = np.array([[-r, -h / 2, -r], [r, h / 2, r]])
+                else:
+                    continue
+                # Bullet's AABB of a shape is its local box moved by the shape's pose (btTransformAabb)
+                lo_l, hi_l = local.min(0), local.max(0)
+                box = np.array([[x, y, z] for x in (lo_l[0], hi_l[0]) for y in (lo_l[1], hi_l[1])
+                                for z in (lo_l[2], hi_l[2])])
+                boxes.setdefault(link, []).append(box @ T_[:3, :3].T + T_[:3, 3])
+            assert boxes
+            for link, parts in boxes.items():
+                pts = np.vstack(parts)
+                lo, hi = (np.array(v) for v in c.getAABB(b, link))
+                # equal up to Bullet's collision margin, which only ever enlarges its box (< 1 cm here)
+                for gap in (pts.min(0) - lo, hi - pts.max(0)):
+                    assert np.all(gap > -2e-3) and np.all(gap < 0.01), (b, link, gap)
+    finally:
+        world.close()
+
+
+def test_show_twice_redraws_instead_of_piling_up():
+    world = create_world()
+    try:
+        vis = mb.offline_visualizer()
+        mb.show(vis, world.client)
+        n1 = len(_commands(vis.static_html()))
+        mb.show(vis, world.client)
+        assert len(_commands(vis.static_html())) == n1
+    finally:
+        world.close()
+
+
+def test_markers_are_drawn():
+    vis = mb.offline_visualizer()
+    cam = T.EyeToHandCamera.from_config()
+    mb.camera_frustum(vis["camera"], cam)
+    T_tcp = np.eye(4)
+    T_tcp[:3, 3] = [0.0, 0.0, 0.05]
+    mb.grasp_marker(vis["grasp"], T_tcp, 0.06)
+    corners = np.array([[300.0, 200.0], [340.0, 200.0], [340.0, 220.0], [300.0, 220.0]])
+    mb.rectangle_marker(vis["rectangle"], corners, 0.7, cam)
+    paths = {c["path"] for c in _commands(vis.static_html()) if c["type"] == "set_object"}
+    assert {"/meshcat/camera", "/meshcat/grasp/plate_a", "/meshcat/grasp/plate_b", "/meshcat/grasp/approach",
+            "/meshcat/rectangle/opening", "/meshcat/rectangle/plates"} <= paths
+
+
+def test_live_server_listens_on_loopback_only_and_is_shut_down():
+    meshcat = pytest.importorskip("meshcat")
+    vis = meshcat.Visualizer()
+    try:
+        assert vis.url().startswith("http://127.0.0.1:")
+        world = create_world()
+        try:
+            drawn = mb.show(vis, world.client, [world.table])
+        finally:
+            world.close()
+        cmds = _commands(vis.static_html())
+        assert any(c["type"] == "set_object" and c["path"].startswith(drawn[world.table]) for c in cmds)
+    finally:
+        mb.close(vis)
+    assert vis.window.server_proc.poll() is not None
+
+
+def test_unsupported_input_is_refused_with_a_message():
+    with pytest.raises(TypeError, match="Visualizer or a Recording"):
+        mb.export_html(object())
+    with pytest.raises(ValueError, match="detail"):
+        world = create_world()
+        try:
+            mb.body_shapes(world.client, world.table, detail="fancy")
+        finally:
+            world.close()
+    assert p.GEOM_BOX == 3  # the geometry ids the bridge dispatches on
