@@ -433,6 +433,31 @@ def test_random_bytes_only_raise_cornell_format_error(tmp_path, data):
     p.write_bytes(data)
     _read_or_format_error(p, cornell.read_rectangles)
     _read_or_format_error(p, cornell.read_point_cloud)
+    for name in ("z.txt", "backgroundMapping.txt"):
+        (tmp_path / name).write_bytes(data)
+        _read_or_format_error(tmp_path, cornell.read_index)
+        (tmp_path / name).unlink()
+
+
+_PCD = (
+    "# .PCD v.7 - Point Cloud Data file format\nFIELDS x y z rgb index\nSIZE 4 4 4 4 4\nTYPE F F F F U\n"
+    "COUNT 1 1 1 1 1\nWIDTH 4\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\n"
+    "1924.064 -647.111 -119.4176 0 25547\n1920.276 -653.1166 -117.2799 0 25550\n500 1 700 0 3\n1 2 3 0 4\n"
+).encode()
+
+
+@_SETTINGS
+@given(cut=st.integers(0, len(_PCD)), noise=st.binary(max_size=12), at=st.integers(0, len(_PCD)))
+def test_mutated_point_clouds_only_raise_cornell_format_error(tmp_path, cut, noise, at):
+    p = tmp_path / "pcd0100.txt"
+    for data in (_PCD[:cut], _PCD[:at] + noise + _PCD[at:]):
+        p.write_bytes(data)
+        try:
+            pts, idx = cornell.read_point_cloud(p)
+        except CornellFormatError as e:
+            assert "pcd0100.txt" in str(e)
+        else:
+            assert pts.shape == (len(idx), 3) and len(np.unique(idx)) == len(idx)
 
 
 _LINE_NOISE = st.sampled_from(
