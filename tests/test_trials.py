@@ -153,3 +153,20 @@ def test_trials_command_prints_one_sorted_json_object(capsys):
     for k in ("prediction_correct", "reaching_success", "grasp_hold_success", "failures"):
         assert k in report
     assert main(["trials", "--method", "nope", "--trials", "1"]) == 2
+
+
+def test_a_labelled_dataset_scene_runs_with_its_physics_labels():
+    from grasplib.sim import dataset as ds
+
+    names_ = sorted(f.name.split(".")[0] for f in (ds.DEFAULT_OUT / "scenes").glob("single_*.json.gz"))
+    if not names_:
+        pytest.skip("no dataset scene built yet (python -m grasplib dataset build)")
+    scene = T.Scene.build(T.DatasetScene(names_[0], seed=1), FAST)
+    try:
+        record = ds.decode(ds.DEFAULT_OUT / "scenes" / f"{names_[0]}.json.gz")
+        pos, _ = ds.positives_negatives(record)
+        assert scene.frame.meta["labelled"] and len(scene.frame.positives) == len(pos)
+        assert [o.category for o in scene.objects] == [o["category"] for o in record["objects"]]
+        np.testing.assert_allclose(scene.camera.T_world_cam, np.array(record["scene"]["camera"]["T_world_cam"]))
+    finally:
+        scene.close()

@@ -38,7 +38,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 import pybullet as p
 
-from .. import metrics
+from .. import metrics, paths
 from .. import rectangles as rect
 from ..camera import DepthMissingError, rectangle_to_pose
 from ..detectors import create, names
@@ -427,6 +427,17 @@ class CatalogueScene:
     seed: int = 0
 
 
+@dataclass(frozen=True)
+class DatasetScene:
+    """A labelled scene of the physics-labelled dataset (issue #3, :mod:`grasplib.sim.dataset`): its settled
+    objects, its camera (used as the trial's eye-to-hand camera, so that the labels stay valid in its pixels), its
+    sensor-model frame and its physics labels (positives of grade ≥ 1, Le 2010 grades). ``name`` is the record's
+    name (``single_0002`` …); ``seed`` seeds the trial's own draws (calibration error, detector)."""
+
+    name: str
+    seed: int = 0
+
+
 @dataclass
 class SceneObject:
     """An object on the trial table: its ``name``, ``category``, body id, and the :class:`Primitive` it was made
@@ -469,6 +480,8 @@ class Scene:
         camera = EyeToHandCamera.from_config(setup.camera)
         if setup.trial.calibration_error > 0:
             camera = camera.with_calibration_error(rng, setup.trial.calibration_error)
+        if isinstance(spec, DatasetScene):
+            return cls._from_dataset(spec, setup, rng)
         if isinstance(spec, CatalogueScene):
             from . import objects as objs
             from . import scene as dscene
@@ -492,6 +505,46 @@ class Scene:
                                                  q))
         world.step(int(setup.trial.settle_time / world.dt))
         scene.reimage()
+        return scene
+
+    @classmethod
+    def _from_dataset(cls, spec: DatasetScene, setup: Setup, rng: np.random.Generator) -> Scene:
+        from . import dataset as ds
+        from . import objects as objs
+        from . import scene as dscene
+
+        path = ds.DEFAULT_OUT / "scenes" / f"{spec.name}.json.gz"
+        if not path.is_file():
+            raise FileNotFoundError(f"dataset scene {paths.relative(path)} does not exist; build it with "
+                                    "`python -m grasplib dataset build`")
+        record = ds.decode(path)
+        sspec = dscene.SceneSpec.from_dict(record["scene"])
+        catalogue = objs.load_catalogue()
+        world = create_world(setup.world)
+        # the dataset's renderer (its sensor model and noise seed) gives exactly the labelled frame
+        frame, _, bodies = dscene.render_frame(sspec, catalogue, world=world)
+        c = world.client
+        c.setGravity(0.0, 0.0, -setup.world.gravity)
+        c.setPhysicsEngineParameter(fixedTimeStep=setup.world.time_step,
+                                    numSolverIterations=setup.world.solver_iterations,
+                                    deterministicOverlappingPairs=1)
+        rc = sspec.camera_obj
+        cam_cfg = replace(setup.camera, K=rc.K, near=rc.near, far=rc.far)
+        camera = EyeToHandCamera(config=cam_cfg, T_world_cam=rc.T_world_cam, T_world_cam_believed=rc.T_world_cam)
+        if setup.trial.calibration_error > 0:
+            camera = camera.with_calibration_error(rng, setup.trial.calibration_error)
+        scene = cls(world, load_panda(c, setup.robot), camera, setup, spec.seed, sspec.lighting_obj)
+        by_id = objs.by_id(catalogue)
+        for o, body in zip(sspec.objects, bodies, strict=True):
+            scene.objects.append(SceneObject(by_id[o["id"]].name, by_id[o["id"]].category, body))
+        pos, _ = ds.positives_negatives(record)
+        frame.positives = rect.centre_to_corners(np.array([q["rect"] for q in pos]).reshape(-1, 5))
+        frame.grades = np.array([q["grade"] for q in pos], dtype=np.int64)
+        frame.meta.update(seed=spec.seed, labelled=True, dataset_scene=spec.name, split=record["split"],
+                          objects=[o.name for o in scene.objects])
+        scene.background = frame.background
+        scene.frame = frame
+        scene._shots = 1
         return scene
 
     def remove(self, body: int) -> None:
@@ -783,17 +836,32 @@ def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) 
             for k in range(trials)]
 
 
-def novel_object_specs(trials: int, seed: int, split: str = "test") -> list[CatalogueScene]:
-    """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects of issue #3),
-    cycling through the category's objects; categories in sorted order."""
+def novel_object_specs(trials: int, seed: int, split: str = "test",
+                       use_dataset: bool = True) -> list[DatasetScene | CatalogueScene]:
+    """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects of issue #3);
+    categories in sorted order. Each category takes the labelled dataset scenes of that split that exist (sorted by
+    name) first, then fresh unlabelled :class:`CatalogueScene` drops of the category's objects (cycling through
+    them) to reach ``trials``."""
+    from . import dataset as ds
     from .objects import load_catalogue
 
     by_cat: dict[str, list[str]] = {}
     for o in load_catalogue():
         if o.split == split:
             by_cat.setdefault(o.category, []).append(o.id)
-    return [CatalogueScene((ids[k % len(ids)],), seed=seed * 100_000 + i * 1000 + k)
-            for i, (_, ids) in enumerate(sorted(by_cat.items())) for k in range(trials)]
+    labelled: dict[str, list[str]] = {}
+    if use_dataset:
+        for f in sorted((ds.DEFAULT_OUT / "scenes").glob("single_*.json.gz")):
+            r = ds.decode(f)
+            if r["split"] == split and r.get("positives", 0) > 0 and len(r["objects"]) == 1:
+                labelled.setdefault(r["objects"][0]["category"], []).append(r["name"])
+    out: list[DatasetScene | CatalogueScene] = []
+    for i, (cat, ids) in enumerate(sorted(by_cat.items())):
+        names_ = labelled.get(cat, [])[:trials]
+        out += [DatasetScene(n, seed=seed * 100_000 + i * 1000 + k) for k, n in enumerate(names_)]
+        out += [CatalogueScene((ids[k % len(ids)],), seed=seed * 100_000 + i * 1000 + k)
+                for k in range(len(names_), trials)]
+    return out
 
 
 def summarise(outcomes: list[TrialOutcome]) -> dict:
@@ -838,6 +906,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration-error", type=float, default=0.0, help="camera calibration error (m)")
     parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
     parser.add_argument("--rows", action="store_true", help="also print every trial's outcome")
+    parser.add_argument("--labelled-only", action="store_true",
+                        help="with --objects test: only the labelled dataset scenes (no unlabelled top-up)")
 
 
 @contextlib.contextmanager
@@ -865,9 +935,8 @@ def run(args: argparse.Namespace) -> int:
                                 hold=args.hold))
     objects: tuple[Primitive, ...] = ()
     if args.objects == "test":
-        if args.method == "oracle":
-            raise UserError("the oracle needs labelled scenes: catalogue scenes carry no labels yet "
-                            "(use --objects primitives)")
+        if args.method == "oracle" and not args.labelled_only:
+            raise UserError("the oracle needs labelled scenes: add --labelled-only (dataset scenes only)")
         if args.clear:
             raise UserError("--clear runs on primitive scenes (use --objects primitives)")
     elif args.objects == "primitives":
@@ -882,7 +951,8 @@ def run(args: argparse.Namespace) -> int:
     report: dict = {"method": args.method, "objects": args.objects, "seed": args.seed, "ik": args.ik,
                     "calibration_error": args.calibration_error, "hold_s": args.hold,
                     "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
-                                + ("catalogue test objects, no labels (prediction not scored)" if args.objects == "test"
+                                + ("novel objects: dataset test scenes with physics labels, then unlabelled drops"
+                                   if args.objects == "test"
                                    else "labels: geometric antipodal rectangles of the primitives")}
     with native_stdout_to_stderr():
         _experiment(args, setup, objects, report)
@@ -909,8 +979,14 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
             "failures": dict(sorted(Counter(a.failure for o in outs for a in o.attempts if a.failure).items())),
         }
     else:
-        specs = (novel_object_specs(args.trials, args.seed) if args.objects == "test"
-                 else single_object_specs(objects, args.trials, args.seed))
+        if args.objects == "test":
+            specs = novel_object_specs(args.trials, args.seed)
+            if args.labelled_only:
+                specs = [q for q in specs if isinstance(q, DatasetScene)]
+            report["labelled_dataset_scenes"] = sum(isinstance(q, DatasetScene) for q in specs)
+            report["unlabelled_catalogue_scenes"] = sum(isinstance(q, CatalogueScene) for q in specs)
+        else:
+            specs = single_object_specs(objects, args.trials, args.seed)
         outs = [run_trial(s, args.method, setup) for s in specs]
         report.update(summarise(outs))
         if args.rows:
