@@ -246,6 +246,21 @@ def test_point_cloud_camera_optical_and_fitted_frames():
     np.testing.assert_allclose(d2[np.isfinite(d2)], depth[np.isfinite(depth)], atol=2e-4)
 
 
+def test_point_cloud_camera_falls_back_to_range_on_a_plane():
+    # a tilted plane seen through a pinhole, given in a non-optical frame: the DLT is degenerate
+    K = Intrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480)
+    rows, cols = np.mgrid[0:480:4, 0:640:4]
+    rays = np.stack([(cols - K.cx) / K.fx, (rows - K.cy) / K.fy, np.ones(cols.shape)], -1).reshape(-1, 3)
+    z = 1.0 / (1.0 + 0.3 * rays[:, 1])  # plane z + 0.3 y = 1
+    pts = (rays * z[:, None]).astype(np.float32)
+    idx = (rows * 640 + cols).ravel()
+    depth, cam = cornell.point_cloud_camera(_tilted(pts, 20.0), idx)
+    assert cam.frame == "range" and cam.K == KINECT_V1
+    rng_ = np.linalg.norm(_tilted(pts, 20.0), axis=1)
+    np.testing.assert_allclose(depth.ravel()[idx], rng_, rtol=1e-6)
+    assert np.isnan(depth).sum() == 480 * 640 - len(idx)
+
+
 # ------------------------------------------------------------------------------------------------- round trip
 
 

@@ -50,6 +50,8 @@ PCD_FIELDS = ("x", "y", "z", "rgb", "index")
 # A point cloud whose points already satisfy u = fx X/Z + cx, v = fy Y/Z + cy to this RMS (pixels) is taken
 # to be in the optical camera frame and its depth is its z exactly; otherwise the camera pose is fitted (DLT).
 OPTICAL_FRAME_RMS_PX = 0.75
+# A fitted (DLT) camera that reprojects worse than this (pixels) is rejected; the depth is then the range.
+MAX_FIT_RMS_PX = 2.0
 
 Skipped = tuple[str, int, str]  # (file, line, reason)
 
@@ -300,8 +302,8 @@ class PointCloudCamera:
 
     ``rotation`` (3×3) and ``translation`` (3,) metres map a file point ``X`` to the optical camera frame ``R
     X + t``; ``frame`` is ``"optical"`` (identity, the file already satisfies the pinhole model) or
-    ``"fitted"`` (direct linear transform); ``rms_px`` the reprojection RMS error in pixels; ``points`` how
-    many points were used.
+    ``"fitted"`` (direct linear transform) or ``"range"`` (no camera fits: depth = ``|X|``); ``rms_px`` the
+    reprojection RMS error in pixels; ``points`` how many points were used.
     """
 
     K: Intrinsics
@@ -322,9 +324,12 @@ def _fit_pinhole(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndar
     return np.array([fx, fy, cx, cy]), float(np.sqrt(np.mean(res**2)))
 
 
-def _fit_dlt(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Direct linear transform (Hartley & Zisserman §7.1, normalised) → ``K`` (3×3), ``R`` (3×3), ``t``
-    (3,)."""
+def _fit_dlt(
+    xyz: np.ndarray, u: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Direct linear transform (Hartley & Zisserman §7.1, normalised) → ``K`` (3×3), ``R`` (3×3), ``t`` (3,),
+    or ``None`` when the points do not determine the projection (e.g. all on one plane: the two smallest
+    singular values of the DLT system are then alike)."""
     mean, scale = xyz.mean(0), np.sqrt(3) / np.mean(np.linalg.norm(xyz - xyz.mean(0), axis=1))
     T3 = np.diag([scale, scale, scale, 1.0])
     T3[:3, 3] = -scale * mean
@@ -335,7 +340,10 @@ def _fit_dlt(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray,
     x = np.column_stack([uv, np.ones(len(uv))]) @ T2.T
     zeros = np.zeros_like(X)
     A = np.vstack([np.hstack([X, zeros, -x[:, :1] * X]), np.hstack([zeros, X, -x[:, 1:2] * X])])
-    P = np.linalg.svd(A, full_matrices=False)[2][-1].reshape(3, 4)
+    _, sv, vt = np.linalg.svd(A, full_matrices=False)
+    if sv[-2] < 10 * sv[-1] + 1e-9 * sv[0]:
+        return None
+    P = vt[-1].reshape(3, 4)
     P = np.linalg.inv(T2) @ P @ T3
     if np.linalg.det(P[:, :3]) < 0:
         P = -P
@@ -354,14 +362,17 @@ def point_cloud_camera(
     If the points already satisfy the pinhole model in their own frame (``u = fx·X/Z + cx``, ``v = fy·Y/Z +
     cy`` by least squares, RMS ≤ ``OPTICAL_FRAME_RMS_PX``) — as the clouds :func:`write_frame` writes do — the
     depth is their ``z`` exactly (:func:`grasplib.camera.points_to_depth`). Otherwise (the released Cornell
-    clouds are camera-centred with ``x`` forward) the projection ``P = K [R | t]`` is fitted by the normalised
-    DLT on up to ``max_points`` evenly spaced points and the depth is the optical ``z`` of ``R X + t``. Points
-    with a non-finite coordinate are ignored.
+    clouds are not in the optical frame) the projection ``P = K [R | t]`` is fitted by the normalised DLT on
+    up to ``max_points`` evenly spaced points and the depth is the optical ``z`` of ``R X + t``. If the points
+    do not determine a projection (all on one plane) or the fit leaves more than ``MAX_FIT_RMS_PX`` of RMS
+    error, the depth is the range ``|X|`` (ggcnn's conversion, as in the shared ``d.tiff``) and ``K`` the
+    nominal Kinect v1 intrinsics scaled to ``shape``, flagged ``frame = "range"``. Points with a non-finite
+    coordinate are ignored.
 
     Returns
     -------
     depth : (rows, cols) float32
-        Metres along the optical axis; NaN at pixels without a point.
+        Metres along the optical axis (the range for ``frame == "range"``); NaN at pixels without a point.
     camera : PointCloudCamera
         Intrinsics (skew dropped), pose, which model was used and its reprojection RMS in pixels.
     """
@@ -383,11 +394,19 @@ def point_cloud_camera(
             K = Intrinsics(*(float(p) for p in params), width=cols, height=rows)
             depth = points_to_depth(np.asarray(points)[ok], idx, shape)
             return depth, PointCloudCamera(K, np.eye(3), np.zeros(3), "optical", rms, int(len(pts[sub])))
-    Km, R, t = _fit_dlt(pts[sub], u[sub], v[sub])
-    cam = pts @ R.T + t
-    proj = cam[sub] @ Km.T
-    res = np.concatenate([proj[:, 0] / proj[:, 2] - u[sub], proj[:, 1] / proj[:, 2] - v[sub]])
-    rms = float(np.sqrt(np.mean(res**2)))
+    fit = _fit_dlt(pts[sub], u[sub], v[sub])
+    rms = float("inf")
+    if fit is not None:
+        Km, R, t = fit
+        cam = pts @ R.T + t
+        proj = cam[sub] @ Km.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            res = np.concatenate([proj[:, 0] / proj[:, 2] - u[sub], proj[:, 1] / proj[:, 2] - v[sub]])
+        rms = float(np.sqrt(np.mean(res**2))) if np.all(cam[:, 2] > 0) else float("inf")
+    if not rms <= MAX_FIT_RMS_PX:
+        depth = points_to_depth(np.linalg.norm(pts, axis=1, keepdims=True) * [0, 0, 1], idx, shape)
+        K = _nominal_intrinsics((rows, cols))
+        return depth, PointCloudCamera(K, np.eye(3), np.zeros(3), "range", rms, int(len(pts[sub])))
     K = Intrinsics(
         float(Km[0, 0]), float(Km[1, 1]), float(Km[0, 2]), float(Km[1, 2]), width=cols, height=rows
     )
