@@ -2,5 +2,6 @@
 
 :mod:`~grasplib.datasets.cornell` reads (and writes) any folder in the Cornell layout ``ROOT/NN/pcdNNNN*``;
 :mod:`~grasplib.datasets.jacquard` reads Jacquard views; :mod:`~grasplib.datasets.splits` makes deterministic
-image-wise and object-wise k-fold splits. Every reader returns :class:`grasplib.frame.Frame` objects.
+image-wise and object-wise k-fold splits; :mod:`~grasplib.datasets.inspect` is ``python -m grasplib inspect``.
+Every reader returns :class:`grasplib.frame.Frame` objects.
 """
