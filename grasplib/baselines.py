@@ -1,8 +1,10 @@
 """Baseline detectors for the robot trials (issue #5): a random candidate, centroid + principal axis, and an oracle.
 
 * ``random-candidate`` — the analogue of Zhang 2019's "No RF" column (Table 1, §4.2: "randomly choose one rectangle
-  from our MIP algorithm output"): a rectangle drawn at random on the segmented objects. Until the dataset's
-  candidate sampler (issue #3) lands this is the sampler documented in :func:`sample_on_mask`.
+  from our MIP algorithm output"): one rectangle drawn at random from the dataset's candidate sampler
+  (:func:`grasplib.sim.labelling.sample_candidates`: antipodal pairs on depth edges plus random rectangles, issue
+  #3), run on the frame's sensor depth and on the objects segmented by background subtraction — the ground-truth
+  object ids are not used. :func:`sample_on_mask` is a simpler sampler kept for frames without depth edges.
 * ``centroid-axis`` — the classic heuristic: the centroid of the largest segmented object, closing across its minor
   principal axis, opening as wide as the object there plus a margin.
 * ``oracle`` — the best physics-labelled rectangle of the frame (highest grade, Le 2010's Bad / Good / Very Good),
@@ -122,9 +124,13 @@ class _Baseline:
 
 @register("random-candidate")
 class RandomCandidate(_Baseline):
-    """A random rectangle on the segmented objects (Zhang 2019 "No RF"). ``random_state`` seeds the draws; the
-    generator of a frame is ``default_rng([random_state, frame.meta["seed"]])`` so that a frame's answer does not
-    depend on how many frames came before it. ``n`` candidates are returned in random order (random scores)."""
+    """A random candidate of the dataset's sampler on the segmented objects (Zhang 2019 "No RF").
+
+    ``random_state`` seeds the draws; the generator of a frame is ``default_rng([random_state,
+    frame.meta["seed"]])`` so that a frame's answer does not depend on how many frames came before it. All
+    candidates are returned in a random order (random scores); the first is the one a trial executes. When the
+    sampler finds nothing (no depth), :func:`sample_on_mask` (``n`` rectangles) is used instead.
+    """
 
     def __init__(self, random_state: int = 0, n: int = 20):
         self.random_state = int(random_state)
@@ -134,8 +140,18 @@ class RandomCandidate(_Baseline):
         return {"random_state": self.random_state, "n": self.n}
 
     def detect(self, frame: Frame) -> Detections:
+        from .sim.labelling import CandidateConfig, sample_candidates
+
         rng = np.random.default_rng([self.random_state, int(frame.meta.get("seed", 0))])
-        cands = sample_on_mask(object_mask(frame), rng, self.n)
+        mask = object_mask(frame)
+        cands = np.zeros((0, 5))
+        if frame.depth is not None:
+            _, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+            found = sample_candidates(frame.depth, labels.astype(np.int32), frame.K, rng,
+                                      CandidateConfig(min_pixels=30))
+            cands = np.array([c["rect"] for c in found], float).reshape(-1, 5)
+        if len(cands) == 0:
+            cands = sample_on_mask(mask, rng, self.n)
         scores = rng.random(len(cands))
         order = np.argsort(-scores, kind="stable")
         corners = rect.centre_to_corners(cands[order]) if len(cands) else np.zeros((0, 4, 2))
