@@ -267,9 +267,10 @@ def record_frame(record: dict):
 
 
 def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None = None, progress: bool = True,
-           point_cloud: bool = True) -> dict:
-    """Export every record (that meets its label quota) in Cornell layout under ``out``; image ids in record
-    order (single scenes first, then clutter). Returns counts, skipped scenes listed."""
+           point_cloud: bool = True, require_quota: bool = True) -> dict:
+    """Export every record that meets its label quota (all records if not ``require_quota``) in Cornell layout
+    under ``out``; image ids in record order (single scenes first, then clutter). Returns counts, with the
+    skipped scenes listed."""
     from tqdm import tqdm
 
     from ..datasets import cornell
@@ -281,7 +282,7 @@ def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None =
     rows, skipped = [], []
     image_id = 0
     for rec in tqdm(records, disable=not progress, unit="image", desc="export"):
-        if not rec["meets_quota"]:
+        if require_quota and not rec["meets_quota"]:
             skipped.append(rec["name"])
             continue
         frame = record_frame(rec)
