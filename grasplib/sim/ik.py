@@ -26,7 +26,16 @@ import pybullet as p
 import pybullet_data
 from pybullet_utils.bullet_client import BulletClient
 
-from .robot import ARM_JOINTS, FINGER_JOINTS, PANDA_URDF, TCP_LINK, RobotConfig, matrix_to_quaternion, pose_matrix
+from .robot import (
+    ARM_JOINTS,
+    FINGER_JOINTS,
+    PANDA_URDF,
+    TCP_LINK,
+    RobotConfig,
+    matrix_to_quaternion,
+    pose_matrix,
+    quiet_native_stdout,
+)
 
 
 @dataclass(frozen=True)
@@ -39,7 +48,8 @@ class IKConfig:
     thresholds on the residual; ``max_iterations`` — iteration budget; ``stall_iterations`` — stop early when the
     residual has not improved by 1% over that many iterations. ``builtin_calls`` / ``builtin_iterations`` — the
     built-in solver is called up to ``builtin_calls`` times (each warm-started from the last answer) with PyBullet's
-    own ``maxNumIterations``.
+    own ``maxNumIterations``; ``builtin_null_space`` uses PyBullet's null-space variant (joint limits, ranges and
+    the rest posture passed in) — without it PyBullet solves the plain damped least squares.
     """
 
     rate: float = 0.05
@@ -53,6 +63,7 @@ class IKConfig:
     stall_iterations: int = 40
     builtin_calls: int = 5
     builtin_iterations: int = 100
+    builtin_null_space: bool = True
 
 
 @dataclass(frozen=True)
@@ -105,7 +116,8 @@ class Kinematics:
     def __init__(self, config: RobotConfig | None = None):
         config = RobotConfig() if config is None else config
         self.config = config
-        self.client = BulletClient(connection_mode=p.DIRECT)
+        with quiet_native_stdout():
+            self.client = BulletClient(connection_mode=p.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
         orn = self.client.getQuaternionFromEuler([0.0, 0.0, config.base_yaw])
         self.body = self.client.loadURDF(PANDA_URDF, list(config.base_position), orn, useFixedBase=True)
@@ -227,9 +239,14 @@ def builtin_ik(kin: Kinematics, T_target: np.ndarray, q0: np.ndarray | None = No
         kin._set(q)
         for j in FINGER_JOINTS:
             kin.client.resetJointState(kin.body, j, 0.04)
-        sol = kin.client.calculateInverseKinematics(
-            kin.body, TCP_LINK, pos, orn, lowerLimits=lower, upperLimits=upper, jointRanges=ranges,
-            restPoses=rest, maxNumIterations=config.builtin_iterations, residualThreshold=1e-5)
+        if config.builtin_null_space:
+            sol = kin.client.calculateInverseKinematics(
+                kin.body, TCP_LINK, pos, orn, lowerLimits=lower, upperLimits=upper, jointRanges=ranges,
+                restPoses=rest, maxNumIterations=config.builtin_iterations, residualThreshold=1e-5)
+        else:
+            sol = kin.client.calculateInverseKinematics(kin.body, TCP_LINK, pos, orn,
+                                                        maxNumIterations=config.builtin_iterations,
+                                                        residualThreshold=1e-5)
         q = np.asarray(sol[: len(ARM_JOINTS)], float)
         pe, oe = kin.residual(q, T_target)
         if pe <= config.position_tol and oe <= config.orientation_tol:

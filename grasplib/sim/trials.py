@@ -52,6 +52,7 @@ from .robot import (
     RobotConfig,
     gripper_rotation,
     load_panda,
+    quiet_native_stdout,
 )
 from .world import World, WorldConfig, create_world
 
@@ -475,6 +476,11 @@ class Scene:
     def build(cls, spec: SceneSpec | CatalogueScene, setup: Setup = Setup()) -> Scene:
         """A fresh world, the robot at rest, the empty-table background image, then the objects (settled) and
         the scene image."""
+        with quiet_native_stdout():
+            return cls._build(spec, setup)
+
+    @classmethod
+    def _build(cls, spec: SceneSpec | CatalogueScene | DatasetScene, setup: Setup) -> Scene:
         rng = np.random.default_rng(spec.seed)
         world = create_world(setup.world)
         camera = EyeToHandCamera.from_config(setup.camera)
@@ -991,3 +997,64 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
         report.update(summarise(outs))
         if args.rows:
             report["rows"] = [o.to_dict() for o in outs]
+
+
+# -- notebook helpers --------------------------------------------------------------------------------------------
+
+
+class Snapshots:
+    """A trial observer that renders the scene from a side "witness" camera at every stage change (the strip of
+    Jiang 2011 Figs. 7–8): ``images`` ``[(stage, t, rgb uint8 H×W×3), …]``. The witness camera is not the robot's
+    camera and plays no part in the trial."""
+
+    def __init__(self, eye=(0.28, -0.42, 0.34), target=(-0.08, 0.0, 0.10), width: int = 320, height: int = 240,
+                 fov_y: float = 45.0):
+        from ..camera import Intrinsics
+        from .render import Camera
+        from .render import look_at as gl_look_at
+
+        T = gl_look_at(np.asarray(eye, float), np.asarray(target, float))
+        self.camera = Camera(Intrinsics.from_fov(width, height, fov_y), T)
+        self.images: list[tuple[str, float, np.ndarray]] = []
+        self._stage = None
+
+    def __call__(self, scene: Scene, stage: str, t: float) -> None:
+        if stage == self._stage:
+            return
+        from .render import render
+
+        self._stage = stage
+        rgb, _, _ = render(scene.world.client, self.camera, scene.lighting)
+        self.images.append((stage, round(t, 2), rgb))
+
+
+def load_report(name: str) -> dict | None:
+    """A committed ``trials`` report ``data/trials/<name>.json``, or ``None`` if it has not been made."""
+    path = paths.DATA / "trials" / f"{name}.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _pct(x) -> str:
+    return "  –  " if x is None else f"{100 * x:5.1f}"
+
+
+def stage_table(reports: dict[str, dict], key: str = "per_object") -> str:
+    """Jiang Table II's layout for one or more reports: a row per object (or category, ``key="per_category"``),
+    for each method the prediction / reaching / grasp-and-hold success rates (%), then the totals."""
+    methods = list(reports)
+    rows = sorted({k for r in reports.values() for k in r[key]})
+    width = max(len(k) for k in rows + ["Total"]) + 2
+    head = "".join(f"{m[:22]:^24}" for m in methods)
+    sub = "".join(f"{'pred reach hold':^24}" for _ in methods)
+    lines = [" " * width + head, f"{'object':<{width}}" + sub]
+    for k in rows + ["Total"]:
+        cells = []
+        for m in methods:
+            r = reports[m] if k == "Total" else reports[m][key].get(k)
+            if r is None:
+                cells.append(f"{'':^24}")
+                continue
+            cells.append(f"{_pct(r['prediction_correct'])} {_pct(r['reaching_success'])} "
+                         f"{_pct(r['grasp_hold_success'])}   n={r['trials']:<3}"[:24].ljust(24))
+        lines.append(f"{k:<{width}}" + "".join(cells))
+    return "\n".join(lines)
