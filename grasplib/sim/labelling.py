@@ -252,30 +252,42 @@ def perturb(grasp: Grasp, rng: np.random.Generator, config: TrialConfig = TrialC
 
 
 def run_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
-              config: TrialConfig = TrialConfig()) -> tuple[bool, str, int]:
+              config: TrialConfig = TrialConfig(), observer=None) -> tuple[bool, str, int]:
     """Execute one grasp from the current world state: pregrasp → approach → close → lift → shake → hold.
 
     Returns ``(success, reason, held)``: ``reason`` one of :data:`REASONS`, ``held`` the index in ``objects`` of
     the object held at the end (``-1`` if none). The caller restores the world state before the next trial.
+    ``observer(stage, t)``, if given, is called after every physics step with the stage name and the simulated
+    time (seconds) — e.g. a :class:`grasplib.sim.meshcat_bridge.Recording`'s capture, or a frame grabber.
     """
     c, dt = world.client, world.dt
+    clock = [0]
+
+    def step(stage: str) -> None:
+        c.stepSimulation()
+        clock[0] += 1
+        if observer is not None:
+            observer(stage, clock[0] * dt)
+
     R, a = grasp.rotation, grasp.rotation[:, 2]
     target = np.asarray(grasp.position, float)
     pre = target - a * config.pregrasp
     gripper.place(pre, R, grasp.opening)
     c.performCollisionDetection()
+    if observer is not None:
+        observer("pregrasp", 0.0)
     if c.getContactPoints(bodyA=gripper.body):
         return False, "pregrasp_collision", -1
     start_z = [c.getBasePositionAndOrientation(b)[0][2] for b in objects]
     n = max(1, int(round(config.approach_time / dt)))
     for k in range(1, n + 1):
         gripper.move(pre + (target - pre) * _smooth(k / n), R)
-        c.stepSimulation()
+        step("approach")
     for _ in range(int(round(config.dwell_time / dt))):  # the constraint lags a moving target: let it arrive
-        c.stepSimulation()
+        step("approach")
     gripper.fingers(gripper.config.max_opening / 2)
     for _ in range(int(round(config.close_time / dt))):
-        c.stepSimulation()
+        step("close")
     contact = [i for i, b in enumerate(objects) if any(gripper.touching(b))]
     if not contact:
         return False, "no_contact", -1
@@ -283,7 +295,7 @@ def run_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
     up = np.array([0.0, 0.0, config.lift])
     for k in range(1, n + 1):
         gripper.move(target + up * _smooth(k / n), R)
-        c.stepSimulation()
+        step("lift")
     held = _held(c, gripper, objects, start_z, config)
     if held < 0:
         return False, "dropped_in_lift", -1
@@ -295,10 +307,10 @@ def run_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
         ca, sa = np.cos(ang), np.sin(ang)
         Rs = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])  # about the world x axis
         gripper.move(top + np.array([config.shake_amplitude * phase, 0.0, 0.0]), Rs @ R)
-        c.stepSimulation()
+        step("shake")
     gripper.move(top, R)
     for _ in range(int(round(config.hold_time / dt))):
-        c.stepSimulation()
+        step("hold")
     held = _held(c, gripper, objects, start_z, config)
     if held < 0:
         return False, "dropped_in_shake", -1
