@@ -255,3 +255,27 @@ def render_frame(spec: SceneSpec, catalogue: list[objs.ObjectSpec], sensor: Sens
                   meta={"image_id": spec.scene_id, "ideal_depth": ideal, "camera": camera, "scene": spec.to_dict(),
                         "object_names": names, "object_catalogue_ids": [o["id"] for o in spec.objects]})
     return frame, world, bodies
+
+
+def thumbnail(spec: objs.ObjectSpec, size: int = 96, background=(0.92, 0.92, 0.92)) -> np.ndarray:
+    """A ``size×size×3`` uint8 top-down picture of one catalogue object resting on a plain table (for the
+    catalogue figure): dropped from its catalogue orientation, settled, framed to its extent."""
+    world = create_world()
+    try:
+        world.client.changeVisualShape(world.table, -1, rgbaColor=[*background, 1.0])
+        # tall things (tubes, markers, screwdrivers) are shown lying down, as they mostly rest in the scenes
+        quat = [np.sin(np.pi / 4), 0.0, 0.0, np.cos(np.pi / 4)] if spec.size[2] > max(spec.size[:2]) else [0, 0, 0, 1]
+        body = objs.spawn(world.client, spec, [0.0, 0.0, 0.0], quat)
+        lo, _ = (np.array(v) for v in world.client.getAABB(body))
+        world.client.resetBasePositionAndOrientation(body, [0.0, 0.0, 0.003 - lo[2]], quat)
+        world.settle([body], SettleConfig(max_steps=600))
+        lo, hi = (np.array(v) for v in world.client.getAABB(body))
+        centre = (lo + hi) / 2
+        extent = float(max(hi[0] - lo[0], hi[1] - lo[1])) * 1.25
+        K = Intrinsics.from_fov(size, size, 30.0)
+        dist = hi[2] + extent / 2 / np.tan(np.radians(15.0))
+        camera = Camera(K, look_at([centre[0], centre[1], dist], [centre[0], centre[1], 0.0]))
+        rgb, _, _ = render(world.client, camera, Lighting(shadow=False))
+        return rgb
+    finally:
+        world.close()
