@@ -842,6 +842,23 @@ def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) 
             for k in range(trials)]
 
 
+def clearing_spec(n: int, seed: int, pool: tuple[Primitive, ...] = PRIMITIVES[:-2], max_draws: int = 20) -> SceneSpec:
+    """A table-clearing scene of ``n`` distinct graspable primitives (``n ≤ len(pool)``), spread over
+    ``±(0.12 + 0.012 n)`` m; objects and placement are redrawn (up to ``max_draws`` times) until they fit apart."""
+    if not 1 <= n <= len(pool):
+        raise ValueError(f"a clearing scene takes 1 to {len(pool)} objects, got {n}")
+    for draw in range(max_draws):
+        rng = np.random.default_rng([seed, draw])
+        objs = tuple(pool[i] for i in rng.choice(len(pool), size=n, replace=False))
+        spec = SceneSpec(objs, seed=seed, spread=0.12 + 0.012 * n, min_gap=0.015)
+        try:
+            place(spec, np.random.default_rng(spec.seed))
+            return spec
+        except ValueError:
+            continue
+    raise ValueError(f"no placement of {n} objects found in {max_draws} draws (seed {seed})")
+
+
 def novel_object_specs(trials: int, seed: int, split: str = "test",
                        use_dataset: bool = True) -> list[DatasetScene | CatalogueScene]:
     """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects of issue #3);
@@ -970,20 +987,20 @@ def run(args: argparse.Namespace) -> int:
 def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive, ...], report: dict) -> None:
     """Run the trials or clearing scenes the arguments ask for; fill ``report``."""
     if args.clear:
-        pool = [q for q in PRIMITIVES[:-2]]
         outs = []
         for k in range(args.trials):
-            rng = np.random.default_rng([args.seed, k])
-            objs = tuple(pool[i] for i in rng.choice(len(pool), size=args.clear, replace=False))
-            spec = SceneSpec(objs, seed=args.seed * 1000 + k, spread=0.16)
-            outs.append(clear_table(spec, args.method, setup))
+            outs.append(clear_table(clearing_spec(args.clear, args.seed * 1000 + k), args.method, setup))
         report["clearing"] = {
             "n_objects": args.clear, "scenes": len(outs),
             "grasp_success": round(metrics.rate([a.held for o in outs for a in o.attempts]), 4),
             "percent_cleared": round(float(np.mean([o.percent_cleared for o in outs])), 2),
             "attempts": sum(len(o.attempts) for o in outs),
             "failures": dict(sorted(Counter(a.failure for o in outs for a in o.attempts if a.failure).items())),
+            "per_scene": [{"objects": [q.name for q in clearing_spec(args.clear, args.seed * 1000 + k).objects],
+                           "cleared": o.cleared, "attempts": len(o.attempts)} for k, o in enumerate(outs)],
         }
+        if args.rows:
+            report["rows"] = [[a.to_dict() for a in o.attempts] for o in outs]
     else:
         if args.objects == "test":
             specs = novel_object_specs(args.trials, args.seed)
