@@ -1,0 +1,126 @@
+"""``python -m grasplib detect``: run a saved detector on one RGB(-D) image and print its ranked rectangles as JSON.
+
+The model file comes from ``python -m grasplib evaluate … --save-model FILE``. Output: one JSON object with the
+method, the image size and ``rectangles``, best first, each with ``rank``, ``score``, ``corners`` (four ``[x, y]``
+in the order of :mod:`grasplib.rectangles`: ``v0→v1`` along the closing direction) and ``centre``
+``{x, y, theta_deg, w, h}``. ``--draw OUT.png`` also draws them (Jiang's colours) on the image.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import models, paths
+from . import rectangles as rect
+from .camera import KINECT_V1, Intrinsics
+from .cli import UserError
+from .frame import Frame
+
+
+def load_detector(path: Path | str):
+    """The saved detector in ``path``, of whichever registered method the file names."""
+    from . import detectors
+
+    try:
+        method = models.method_of(path)
+    except (FileNotFoundError, models.ModelFormatError) as e:
+        raise UserError(str(e)) from None
+    if method not in detectors.names():
+        raise UserError(f"{path} holds a model of method {method!r}, which no registered detector provides")
+    cls = type(detectors.create(method))
+    if not hasattr(cls, "load"):
+        raise UserError(f"method {method!r} cannot load saved models")
+    try:
+        return cls.load(path)
+    except models.ModelFormatError as e:
+        raise UserError(str(e)) from None
+
+
+def read_image(rgb_path: Path, depth_path: Path | None) -> Frame:
+    """A Frame from an RGB image file and an optional float32 depth TIFF (metres); errors name the file."""
+    import cv2
+
+    from .datasets import cornell
+
+    if not rgb_path.is_file():
+        raise UserError(f"{rgb_path} does not exist")
+    bgr = cv2.imread(str(rgb_path), cv2.IMREAD_COLOR)
+    if bgr is None:
+        raise UserError(f"{rgb_path} is not a readable image")
+    rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+    depth = None
+    if depth_path is not None:
+        if not depth_path.is_file():
+            raise UserError(f"{depth_path} does not exist")
+        try:
+            depth = cornell.read_depth_tiff(depth_path, rgb.shape[:2])
+        except cornell.CornellFormatError as e:
+            raise UserError(str(e)) from None
+    h, w = rgb.shape[:2]
+    K = KINECT_V1 if (w, h) == (KINECT_V1.width, KINECT_V1.height) else Intrinsics.from_fov(w, h, 43.0)
+    return Frame(rgb=rgb, depth=depth, K=K, meta={"image_id": rgb_path.stem})
+
+
+def rectangles_json(corners: np.ndarray, scores: np.ndarray) -> list[dict]:
+    """Ranked rectangles as JSON-ready dicts (corners and centre form, 3 decimals)."""
+    out = []
+    for i, (c, s) in enumerate(zip(corners, scores, strict=True)):
+        x, y, th, w, h = rect.corners_to_centre(c)[0]
+        out.append({"rank": i + 1, "score": round(float(s), 6),
+                    "corners": [[round(float(a), 3), round(float(b), 3)] for a, b in c],
+                    "centre": {"x": round(float(x), 3), "y": round(float(y), 3),
+                               "theta_deg": round(float(np.degrees(th)), 3), "w": round(float(w), 3),
+                               "h": round(float(h), 3)}})
+    return out
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--model", required=True, metavar="FILE", help="a model saved by `evaluate --save-model`")
+    p.add_argument("--rgb", required=True, metavar="X.png", help="the RGB image")
+    p.add_argument("--depth", metavar="X.tiff", help="float32 depth in metres, same size (RGB-D methods)")
+    p.add_argument("--top", type=int, default=5, help="how many rectangles to print (default 5)")
+    p.add_argument("--draw", metavar="OUT.png", help="draw the printed rectangles on the image into this file")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.top < 1:
+        raise UserError(f"--top must be at least 1, got {args.top}")
+    det = load_detector(Path(args.model))
+    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None)
+    if getattr(det, "needs_depth", False) and not frame.has_depth:
+        raise UserError(f"method {det.name} needs depth: pass --depth X.tiff")
+    try:
+        d = det.detect(frame)
+    except ValueError as e:
+        raise UserError(f"{args.rgb}: {e}") from None
+    k = min(args.top, len(d))
+    result = {"method": det.name, "image": paths.relative(args.rgb), "size": list(frame.shape),
+              "depth": paths.relative(args.depth) if args.depth else None, "n_detected": len(d),
+              "rectangles": rectangles_json(d.corners[:k], d.scores[:k])}
+    if args.draw:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .figures import draw_rectangles
+
+        h, w = frame.shape
+        fig, ax = plt.subplots(figsize=(w / 100, h / 100), dpi=100)
+        ax.imshow(frame.rgb)
+        ax.set_axis_off()
+        if k > 1:
+            draw_rectangles(ax, d.corners[1:k], lw=1.0, alpha=0.5)
+        if k:
+            draw_rectangles(ax, d.corners[:1], lw=2.0)
+        out = Path(args.draw)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=100, bbox_inches="tight", pad_inches=0, metadata={"Software": None})
+        plt.close(fig)
+        result["drawn"] = paths.relative(out)
+    print(json.dumps(result, sort_keys=True))
+    return 0

@@ -1,0 +1,219 @@
+"""``python -m grasplib evaluate``: train a registered detector on Cornell-layout folders, test it on another.
+
+Trains on every labelled image (at least one positive rectangle) of the ``--train`` folders and evaluates the top-1
+rectangle on every labelled image of the ``--test`` folder, printing one JSON object: accuracy by the point metric
+(centre within ``--point-threshold`` pixels of a label's centre, default 20), Jiang's rectangle metric (angle ≤ 30°
+and ``|G ∩ G*| / |G| ≥ 0.5``) and the Cornell metric (angle < 30° and Jaccard > 0.25), the images evaluated and
+the images skipped with the reason (no positive label; no depth for a method that needs it). The notebooks call
+:func:`train_frames` and :func:`evaluate_frames` directly, so the command and the tables count the same way.
+
+``--split FILE --root DIR`` (instead of ``--train``/``--test``) runs k-fold cross-validation over one Cornell
+folder with a committed split file (``data/splits/cornell_object_wise_5fold.txt``): each fold trains on the other
+folds' images only and evaluates on its own, and the JSON (also written to ``--out``) holds every image's result.
+This is how ``data/results/table1_*.json``, read by ``notebooks/04_ranking.ipynb``, is made::
+
+    python -m grasplib evaluate --method jiang2011-two-step-rgbd --root ../shared/data/cornell \
+        --split data/splits/cornell_object_wise_5fold.txt --out data/results/table1_jiang2011-two-step-rgbd.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from . import detectors, metrics, paths
+from .cli import UserError
+from .frame import Frame
+
+POINT_THRESHOLD_PX = 20.0
+METRIC_PROTOCOL = {
+    "point": "top-1 centre within {t:g} px of some positive label's centre (Saxena's point metric)",
+    "rectangle": "top-1 angle error <= 30 deg and |G ∩ G*|/|G| >= 0.5 for some positive (Jiang 2011 §VI)",
+    "cornell": "top-1 angle difference < 30 deg and Jaccard > 0.25 with some positive (Cornell metric)",
+}
+
+
+def read_folder(root: Path | str) -> list[Frame]:
+    """Every image of a Cornell-layout folder as Frames, sorted by image id.
+
+    Raises :class:`grasplib.cli.UserError` carrying the reader's message for a missing folder or malformed file.
+    """
+    from .datasets import cornell
+
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"{root} is not a folder")
+    try:
+        ids = sorted(cornell.scan(root))
+        if not ids:
+            raise UserError(f"{root} holds no Cornell image (pcdNNNNr.png)")
+        index = cornell.read_index(root)
+        frames = [cornell.read_frame(root, i, index=index) for i in ids]
+    except cornell.CornellFormatError as e:
+        raise UserError(str(e)) from None
+    return frames
+
+
+def labelled(frames: list[Frame]) -> tuple[list[Frame], int]:
+    """The frames with at least one positive rectangle, and how many had none."""
+    keep = [f for f in frames if len(f.positives) > 0]
+    return keep, len(frames) - len(keep)
+
+
+def train_frames(method: str, frames: list[Frame], seed: int = 0, **config) -> detectors.Detector:
+    """A new detector of ``method`` (``seed`` and ``config`` passed to it) trained on the labelled ``frames``."""
+    det = detectors.create(method, seed=seed, **config)
+    return det.fit(labelled(frames)[0])
+
+
+def evaluate_frames(det: detectors.Detector, frames: list[Frame], point_threshold: float = POINT_THRESHOLD_PX,
+                    per_image: bool = False) -> dict:
+    """Top-1 accuracy of a trained detector on ``frames`` by the three metrics (see the module docstring).
+
+    Frames without a positive label, and frames without depth for a detector that needs depth, are skipped and
+    counted by reason. A frame on which nothing is detected counts as wrong by every metric (and is counted).
+
+    Returns
+    -------
+    dict with ``accuracy`` ``{point, rectangle, cornell}`` (fractions, ``None`` when nothing was evaluated),
+    ``correct`` (counts), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
+    ``metrics`` (the protocol of each metric) and, if ``per_image``, ``per_image`` ``[{image_id, point,
+    rectangle, cornell}]``.
+    """
+    skipped: Counter = Counter()
+    correct: Counter = Counter({"point": 0, "rectangle": 0, "cornell": 0})
+    rows, evaluated, none = [], 0, 0
+    for f in frames:
+        if len(f.positives) == 0:
+            skipped["no positive label"] += 1
+            continue
+        if getattr(det, "needs_depth", False) and not f.has_depth:
+            skipped["no depth (method needs depth)"] += 1
+            continue
+        d = det.detect(f)
+        evaluated += 1
+        if len(d) == 0:
+            none += 1
+            ok = {"point": False, "rectangle": False, "cornell": False}
+        else:
+            best = d.best
+            ok = {"point": metrics.point_metric(best, f.positives, point_threshold),
+                  "rectangle": metrics.rectangle_metric(best, f.positives),
+                  "cornell": metrics.cornell_metric(best, f.positives)}
+        correct.update({k: int(v) for k, v in ok.items()})
+        if per_image:
+            rows.append({"image_id": f.meta.get("image_id"), **ok})
+    acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in ("point", "rectangle", "cornell")}
+    out = {"accuracy": acc, "correct": dict(sorted(correct.items())), "images_evaluated": evaluated,
+           "images_skipped": dict(sorted(skipped.items())), "no_detection": none,
+           "metrics": {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}}
+    if per_image:
+        out["per_image"] = rows
+    return out
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--method", required=True, help=f"a registered detector: {', '.join(detectors.names())}")
+    p.add_argument("--train", action="append", metavar="DIR",
+                   help="a Cornell-layout training folder (repeat for several)")
+    p.add_argument("--test", metavar="DIR", help="the Cornell-layout folder to evaluate on")
+    p.add_argument("--split", metavar="FILE", help="k-fold cross-validation with this split file (needs --root)")
+    p.add_argument("--root", metavar="DIR", help="the Cornell-layout folder the split file describes")
+    p.add_argument("--out", metavar="FILE", help="also write the JSON result to this file")
+    p.add_argument("--seed", type=int, default=0, help="seed of the detector's random sampling (default 0)")
+    p.add_argument("--point-threshold", type=float, default=POINT_THRESHOLD_PX,
+                   help=f"point-metric distance in pixels (default {POINT_THRESHOLD_PX:g})")
+    p.add_argument("--save-model", metavar="FILE", help="also save the trained model here (for `detect`)")
+    p.add_argument("--per-image", action="store_true", help="include each test image's result")
+
+
+def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 0,
+             point_threshold: float = POINT_THRESHOLD_PX) -> dict:
+    """k-fold cross-validation of ``method`` over the images of ``root`` listed in ``split_file``.
+
+    Returns the JSON-ready dict: per fold the :func:`evaluate_frames` result (with ``per_image``) and the training
+    summary, and ``images`` — every evaluated image's ``{image_id, object_id, object_name, fold, point, rectangle,
+    cornell}``, sorted by image id.
+    """
+    from .datasets import cornell, splits
+
+    try:
+        folds, object_ids = splits.read_splits(split_file)
+    except (OSError, ValueError) as e:
+        raise UserError(f"{split_file}: {e}") from None
+    frames = {int(f.meta["image_id"]): f for f in read_folder(root)}
+    missing = sorted(i for tr, te in folds for i in list(tr) + list(te) if int(i) not in frames)
+    if missing:
+        raise UserError(f"{split_file} lists image(s) absent from {root}: {missing[:5]}")
+    index = cornell.read_index(root)
+    out = {"method": method, "seed": seed, "root": paths.relative(root), "split": paths.relative(split_file),
+           "folds": [], "images": []}
+    for k, (train_ids, test_ids) in enumerate(folds):
+        det = train_frames(method, [frames[int(i)] for i in sorted(train_ids)], seed=seed)
+        res = evaluate_frames(det, [frames[int(i)] for i in sorted(test_ids)], point_threshold, per_image=True)
+        out["folds"].append({"fold": k, "train_images": len(train_ids), "test_images": len(test_ids),
+                             "summary": getattr(det, "summary", {}),
+                             **{key: v for key, v in res.items() if key != "per_image"}})
+        for row in res["per_image"]:
+            i = int(row["image_id"])
+            entry = index.get(i)
+            out["images"].append({**row, "image_id": i, "fold": k, "object_id": object_ids.get(i),
+                                  "object_name": getattr(entry, "object_name", None)})
+    out["images"].sort(key=lambda r: r["image_id"])
+    out["metrics"] = {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.method not in detectors.names():
+        raise UserError(f"unknown method {args.method!r}; known: {', '.join(detectors.names())}")
+    if args.split:
+        if not args.root or args.train or args.test:
+            raise UserError("--split needs --root and excludes --train/--test")
+        result = crossval(args.method, args.root, args.split, args.seed, args.point_threshold)
+        _emit(result, args.out)
+        return 0
+    if not args.train or not args.test:
+        raise UserError("give --train DIR (one or more) and --test DIR, or --split FILE --root DIR")
+    train, n_train_unlabelled = [], 0
+    for d in args.train:
+        frames = read_folder(d)
+        frames, n = labelled(frames)
+        train += frames
+        n_train_unlabelled += n
+    test = read_folder(args.test)
+    if not train:
+        raise UserError(f"no labelled training image in {', '.join(args.train)}")
+    det = detectors.create(args.method, seed=args.seed)
+    try:
+        det.fit(train)
+    except ValueError as e:
+        raise UserError(f"training {args.method} failed: {e}") from None
+    result = {"method": args.method, "seed": args.seed,
+              "train": [paths.relative(d) for d in args.train], "test": paths.relative(args.test),
+              "train_images": len(train), "train_images_unlabelled": n_train_unlabelled,
+              "train_skipped": getattr(det, "summary", {}).get("skipped", {}),
+              **evaluate_frames(det, test, args.point_threshold, args.per_image)}
+    if args.save_model:
+        det.save(Path(args.save_model))
+        result["model"] = paths.relative(args.save_model)
+    _emit(result, args.out)
+    return 0
+
+
+def _emit(result: dict, out: str | None) -> None:
+    text = json.dumps(result, sort_keys=True, default=_json_default)
+    if out:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        Path(out).write_text(text + "\n")
+    print(text)
+
+
+def _json_default(o):
+    if isinstance(o, np.integer | np.floating | np.bool_):
+        return o.item()
+    raise TypeError(f"{type(o).__name__} is not JSON serialisable")

@@ -1,0 +1,76 @@
+"""``python -m grasplib evaluate`` / ``detect`` as subprocesses on tiny Cornell-layout folders: valid JSON out,
+malformed input → exit status 2 with the reader's message."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from grasplib import paths
+
+ROOT = paths.cornell_root()
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
+def _link(dst: Path, ids: list[str]) -> Path:
+    dst.mkdir()
+    for i in ids:
+        for src in sorted((ROOT / i[:2]).glob(f"pcd{i}*")):
+            (dst / src.name).symlink_to(src)
+    return dst
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "grasplib", *args], capture_output=True, text=True, env=ENV,
+                          cwd=paths.REPO, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    base = tmp_path_factory.mktemp("cornell")
+    return _link(base / "train", ["0100", "0102", "0106"]), _link(base / "test", ["0110", "1000"])
+
+
+def test_evaluate_prints_one_json_object_and_saves_a_model_for_detect(folders, tmp_path):
+    train, test = folders
+    model = tmp_path / "model.npz"
+    out = _run("evaluate", "--method", "jiang2011-one-step-rgb", "--train", str(train), "--test", str(test),
+               "--seed", "3", "--save-model", str(model))
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["method"] == "jiang2011-one-step-rgb" and res["seed"] == 3
+    assert res["train_images"] == 3 and res["images_evaluated"] == 2 and res["images_skipped"] == {}
+    assert set(res["accuracy"]) == {"point", "rectangle", "cornell"}
+    assert all(0.0 <= v <= 1.0 for v in res["accuracy"].values())
+    assert "20 px" in res["metrics"]["point"]
+    assert model.is_file()
+    drawn = tmp_path / "drawn.png"
+    det = _run("detect", "--model", str(model), "--rgb", str(test / "pcd0110r.png"), "--top", "3",
+               "--draw", str(drawn))
+    assert det.returncode == 0, det.stderr
+    d = json.loads(det.stdout)
+    assert len(d["rectangles"]) == 3 and [r["rank"] for r in d["rectangles"]] == [1, 2, 3]
+    assert len(d["rectangles"][0]["corners"]) == 4 and set(d["rectangles"][0]["centre"]) == {
+        "x", "y", "theta_deg", "w", "h"}
+    assert d["rectangles"][0]["score"] >= d["rectangles"][1]["score"]
+    assert drawn.is_file() and drawn.stat().st_size > 0
+
+
+def test_malformed_label_file_is_a_user_error_naming_the_file(folders, tmp_path):
+    train, _ = folders
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    for src in sorted(train.glob("pcd0100*")):
+        if not src.name.endswith("cpos.txt"):
+            (bad / src.name).symlink_to(src.resolve())
+    (bad / "pcd0100cpos.txt").write_text("253 319.7\n309 324\n307 350\n")  # three vertices: not a rectangle
+    out = _run("evaluate", "--method", "jiang2011-one-step-rgb", "--train", str(bad), "--test", str(bad))
+    assert out.returncode == 2
+    assert out.stderr.startswith("error:") and "pcd0100cpos.txt" in out.stderr
+    out = _run("evaluate", "--method", "no-such-method", "--train", str(train), "--test", str(train))
+    assert out.returncode == 2 and "unknown method" in out.stderr
