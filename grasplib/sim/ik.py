@@ -22,10 +22,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 import pybullet_data
-from pybullet_utils.bullet_client import BulletClient
 
+from ._pybullet import BulletClient, p
 from .robot import (
     ARM_JOINTS,
     FINGER_JOINTS,

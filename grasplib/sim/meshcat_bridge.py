@@ -30,12 +30,12 @@ from pathlib import Path
 import meshcat
 import meshcat.geometry as g
 import numpy as np
-import pybullet as p
 import umsgpack
 from meshcat.animation import Animation
 from meshcat.servers.tree import SceneTree, find_node, walk
 
 from .. import paths
+from ._pybullet import p
 from .robot import EyeToHandCamera, pose_matrix
 
 _WHITE = (1.0, 1.0, 1.0, 1.0)

@@ -22,10 +22,9 @@ import sys
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as p
-from pybullet_utils.bullet_client import BulletClient
 
 from ..camera import KINECT_V1, Intrinsics
+from ._pybullet import BulletClient, p
 from .render import Camera, Lighting, render
 
 PANDA_URDF = "franka_panda/panda.urdf"

@@ -36,7 +36,6 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-import pybullet as p
 
 from .. import metrics, paths
 from .. import rectangles as rect
@@ -44,6 +43,7 @@ from ..camera import DepthMissingError, rectangle_to_pose
 from ..detectors import create, names
 from ..frame import Frame
 from . import ik as ikmod
+from ._pybullet import p
 from .render import Lighting, SensorModel
 from .robot import (
     CameraConfig,
