@@ -22,9 +22,15 @@ Protocol choices (each stated in the model file's metadata):
   angles, the size of a random positive × U(0.7, 1.4)) and ``jitter_negatives`` copies of positives shifted,
   rotated by 45–90° or rescaled (×0.4 or ×2.2), each kept only if it fails *both* the rectangle metric and the
   Cornell metric against every positive of the image.
-* **Second step training.** The trained first step is run on each training image; of its top ``T`` rectangles,
-  ``mined_per_image`` are sampled: those passing both metrics get grade 1, those failing both grade 0 (the rest
-  are ambiguous and not used), and the labelled positives get grade 2, the labelled and sampled negatives grade 0.
+* **Hard-example mining (first step).** The trained first step is run on each training image; of its top ``T``
+  rectangles ``mined_per_image`` are sampled: those passing both metrics join the training set with grade 1,
+  those failing both with grade 0 (the rest are ambiguous and not used); the model is refit. ``mining_rounds``
+  (default 2) rounds. Without it the model separates the labels from random rectangles well but the search,
+  which maximises over all rectangles, finds high-scoring false ones (on a 35/14-image trial split of folder 01,
+  one-step RGB went from 7 % to 43 % by the rectangle metric).
+* **Second step training.** One more mining pass with the final first step gives the candidates the second step
+  will see: those passing both metrics get grade 1, failing both grade 0; the labelled positives get grade 2 and
+  the labelled and sampled negatives grade 0.
 * **Labels at angles between the 15° steps** are featurised at the nearest of the 12 orientations (≤ 7.5° off).
 * Features are divided by their standard deviation on the training rectangles before SVM-rank (an exact rescaling
   of the per-pixel scores); ``C`` is chosen by grouped 3-fold cross-validation over the training images.
@@ -45,7 +51,17 @@ from .frame import Frame
 from .learn.svm_rank import SVMRank, select_C
 from .search import max_sum_rectangles
 
-PENALTY = 1e6  # per-pixel score outside the image in a rotated canvas: no rectangle may cover such a pixel
+
+def outside_penalty(F: np.ndarray, valid: np.ndarray, n_max: int, m_max: int) -> float:
+    """Score given to canvas pixels outside the image: ``1 + 2·n_max·m_max·max|F_valid|``.
+
+    A rectangle holding one such pixel then scores below ``−n_max·m_max·max|F_valid|``, the lowest score of any
+    rectangle inside the image, so the search never prefers it, and a cut at half the penalty removes exactly
+    the rectangles that leave the image. (Kept small, unlike an arbitrary 1e6, so that the search's cumulative
+    sums keep their precision.)
+    """
+    vmax = float(np.abs(F[:, valid]).max()) if valid.any() else 1.0
+    return 1.0 + 2.0 * n_max * m_max * vmax
 
 
 @dataclass(frozen=True)
@@ -199,19 +215,20 @@ class Jiang2011:
             v = J.view(prep, theta)
             bins = J.bin_maps(v.responses, self.edges)
             F = J.score_maps(bins, self.w1)
-            F[:, ~v.valid] = -PENALTY
             n_range = (self.n_range[0], min(self.n_range[1], v.shape[0]))
             m_range = (self.m_range[0], min(self.m_range[1], v.shape[1]))
             if n_range[0] > v.shape[0] or m_range[0] > v.shape[1]:
                 continue
+            penalty = outside_penalty(F, v.valid, n_range[1], m_range[1])
+            F[:, ~v.valid] = -penalty
             # exact merge of the orientations into one top T: skip what cannot enter it, and anything that
             # covers a pixel outside the image
-            floor = -PENALTY / 2
+            floor = -penalty / 2
             found = sum(len(x) for x in scores)
             if found >= cfg.top:
                 floor = max(floor, float(np.sort(np.concatenate(scores))[-cfg.top]))
             res = max_sum_rectangles(F, n_range, m_range, top=cfg.top, suppress=cfg.suppress, min_score=floor)
-            res = res[res[:, 4] > -PENALTY / 2]
+            res = res[res[:, 4] > -penalty / 2]
             boxes.append(res[:, :4])
             orient.append(np.full(len(res), k))
             scores.append(res[:, 4])

@@ -1,0 +1,135 @@
+"""``python -m grasplib bench search``: the speed of Jiang 2011's detection on a real 640×480 RGB-D frame, as JSON.
+
+Measured on one thread (``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = 1``, ``cv2.setNumThreads(1)``, and
+``threadpoolctl`` limits when numpy was already loaded), with a trained two-step RGB-D model
+(default ``data/models/jiang2011-two-step-rgbd.npz``, made by the command in :data:`MODEL_COMMAND`):
+
+* ``first_step_ms``: the first step — downsampling, the 2 × 17 filters, binning and score maps for each of the 12
+  orientations, and the exact search for the top ``T`` (median over ``--repeats``);
+* ``two_step_total_ms``: the whole detection, first step + the advanced features and second-step ranking of the
+  ``T`` candidates (median); the target is ≤ 100 ms;
+* ``search_fast_ms`` / ``search_brute_ms``: the search alone on the same 12 score maps, by
+  :func:`grasplib.search.max_sum_rectangles` and by :func:`grasplib.search.brute_force` (same contract: every row
+  range, every column range), their ratio, and whether the two returned the same rectangles.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"  # effective when this module is imported before numpy (the command line)
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from . import paths  # noqa: E402
+from .cli import UserError  # noqa: E402
+
+DEFAULT_MODEL = paths.DATA / "models" / "jiang2011-two-step-rgbd.npz"
+MODEL_COMMAND = ("python -m grasplib evaluate --method jiang2011-two-step-rgbd --train ../shared/data/cornell "
+                 "--test ../shared/data/cornell --save-model data/models/jiang2011-two-step-rgbd.npz")
+TARGET_MS = 100.0
+
+
+def _single_thread():
+    """One OpenCV thread, and one BLAS thread through threadpoolctl (a scikit-learn dependency) when present."""
+    import contextlib
+
+    import cv2
+
+    cv2.setNumThreads(1)
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # the environment variables set at import then apply alone
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
+
+
+def _median_ms(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return round(1e3 * float(np.median(times)), 2)
+
+
+def bench_search(frame, det, repeats: int = 20, brute: bool = True) -> dict:
+    """The measurements of the module docstring for one frame and one trained Jiang 2011 detector (a dict)."""
+    from . import search
+    from .features import jiang as J
+    from .jiang2011 import outside_penalty
+
+    with _single_thread():
+        prep = det._prepare(frame)
+        det.detect(frame)  # warm-up
+        first = _median_ms(lambda: det._first_step(det._prepare(frame), keep_maps=det.two_step), repeats)
+        total = _median_ms(lambda: det.detect(frame), repeats)
+        maps = []
+        for theta in det._thetas():
+            v = J.view(prep, theta)
+            F = J.score_maps(J.bin_maps(v.responses, det.edges), det.w1)
+            F[:, ~v.valid] = -outside_penalty(F, v.valid, det.n_range[1], det.m_range[1])
+            maps.append(F)
+        cfg = det.config
+
+        def run(fn):
+            return [fn(F, det.n_range, det.m_range, top=cfg.top, suppress=cfg.suppress) for F in maps]
+
+        fast_ms = _median_ms(lambda: run(search.max_sum_rectangles), repeats)
+        out = {"image": frame.name, "frame_shape": list(frame.shape), "scale": cfg.scale,
+               "grid_shape": list(prep.shape), "canvas_shapes": sorted({tuple(F.shape[1:]) for F in maps}),
+               "orientations": len(maps), "top": cfg.top, "n_range": list(det.n_range),
+               "m_range": list(det.m_range), "method": det.name, "repeats": repeats, "threads": 1,
+               "first_step_ms": first, "two_step_total_ms": total, "target_two_step_ms": TARGET_MS,
+               "meets_target": bool(total <= TARGET_MS), "search_fast_ms": fast_ms}
+        if brute:
+            t0 = time.perf_counter()
+            slow = run(search.brute_force)
+            brute_ms = 1e3 * (time.perf_counter() - t0)
+            fast = run(search.max_sum_rectangles)
+            out.update(search_brute_ms=round(brute_ms, 1), brute_repeats=1,
+                       brute_over_fast=round(brute_ms / fast_ms, 1),
+                       brute_agrees=all(a.shape == b.shape and np.array_equal(a[:, :4], b[:, :4])
+                                        and np.allclose(a[:, 4], b[:, 4], rtol=1e-9, atol=1e-9)
+                                        for a, b in zip(fast, slow, strict=True)))
+    out["canvas_shapes"] = [list(s) for s in out["canvas_shapes"]]
+    return out
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    s = sub.add_parser("search", help="first-step, two-step and brute-force times on a real 640×480 RGB-D frame")
+    s.add_argument("--model", default=str(DEFAULT_MODEL), help="a saved Jiang 2011 model (default: %(default)s)")
+    s.add_argument("--image", type=int, default=110, help="Cornell image id with depth (default 110)")
+    s.add_argument("--root", default=None, help="Cornell-layout folder (default: grasplib.paths.cornell_root())")
+    s.add_argument("--repeats", type=int, default=20, help="timed repetitions, median reported (default 20)")
+    s.add_argument("--no-brute", action="store_true", help="skip the brute-force search")
+
+
+def run(args: argparse.Namespace) -> int:
+    from .datasets import cornell
+    from .detect import load_detector
+
+    if args.repeats < 1:
+        raise UserError(f"--repeats must be at least 1, got {args.repeats}")
+    model = Path(args.model)
+    if not model.is_file():
+        raise UserError(f"model file {model} does not exist; make it with: {MODEL_COMMAND}")
+    det = load_detector(model)
+    root = Path(args.root) if args.root else paths.cornell_root()
+    try:
+        frame = cornell.read_frame(root, args.image)
+    except (cornell.CornellFormatError, ValueError) as e:
+        raise UserError(str(e)) from None
+    if det.needs_depth and not frame.has_depth:
+        raise UserError(f"image {args.image} of {root} has no depth; pick one with a d.tiff")
+    out = bench_search(frame, det, args.repeats, brute=not args.no_brute)
+    out["model"] = paths.relative(model)
+    print(json.dumps(out, sort_keys=True))
+    return 0
