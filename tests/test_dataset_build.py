@@ -105,3 +105,10 @@ def test_export_is_read_back_by_the_cornell_reader(reference, tmp_path):
     first = files(out)
     ds.export(reference, out, progress=False, point_cloud=False, require_quota=False)
     assert files(out) == first
+    # regenerated on first use only: a stamp of the scene files decides
+    lazy = tmp_path / "lazy"
+    assert ds.ensure_exported(reference, lazy, progress=False, require_quota=False) == lazy
+    stamp = (lazy / ".source.json").stat().st_mtime_ns
+    ds.ensure_exported(reference, lazy, progress=False, require_quota=False)
+    assert (lazy / ".source.json").stat().st_mtime_ns == stamp
+    assert cornell.scan(lazy) == [0, 1, 2]

@@ -9,7 +9,8 @@ ends with exactly the same files (same seed → byte-identical files; gzip witho
 processes (``--workers``) or on a Dask ``distributed`` cluster (``--scheduler ADDR``); the workers return the file
 bytes and the client writes them.
 
-``export`` regenerates the images deterministically from the scene files and writes them in Cornell layout with
+``export`` (or :func:`ensure_exported`, on first use) regenerates the images deterministically from the scene
+files and writes them in Cornell layout with
 :func:`grasplib.datasets.cornell.write_frame` (positives: grade ≥ 1; negatives: candidates that never succeeded),
 plus side files ``NN/pcdNNNNsim.npz`` (ideal depth, object ids, background depth) and ``NN/pcdNNNNsim.json``
 (grades, every candidate's outcomes, camera, object poses). ``check`` re-executes stored positives and negatives
@@ -304,6 +305,23 @@ def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None =
         image_id += 1
     cornell.write_index(out, rows)
     return {"exported": image_id, "skipped_below_quota": skipped, "out": paths.relative(out)}
+
+
+def ensure_exported(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, progress: bool = True,
+                    require_quota: bool = True) -> Path:
+    """The Cornell-layout export of ``root`` under ``out`` (default ``data/cache/sim_cornell``), regenerated on
+    first use — and again whenever the set of scene files changed (a stamp ``out/.source.json`` lists them with
+    their sizes). Returns ``out``; read it with :mod:`grasplib.datasets.cornell`."""
+    out = Path(out)
+    files = sorted((Path(root) / "scenes").glob("*.json.gz"))
+    stamp = json.dumps({"scenes": [[f.name, f.stat().st_size] for f in files], "require_quota": require_quota,
+                        "format": FORMAT}, sort_keys=True)
+    stamp_file = out / ".source.json"
+    if stamp_file.is_file() and stamp_file.read_text() == stamp and (out / "z.txt").is_file():
+        return out
+    export(root, out, progress=progress, require_quota=require_quota)
+    _atomic_write(stamp_file, stamp.encode())
+    return out
 
 
 def quality_check(records: list[dict], tries: int = 5, seed: int = 1, max_per_image: int = 3,
