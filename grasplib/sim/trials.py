@@ -916,7 +916,9 @@ def summarise(outcomes: list[TrialOutcome]) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--method", required=True, help="a registered detector name (see --list)")
+    parser.add_argument("--method", required=True, help="a registered detector name")
+    parser.add_argument("--model", metavar="FILE", help="a trained model saved by `evaluate --save-model` (for the "
+                                                        "learnt methods; its method must be --method)")
     parser.add_argument("--objects", default="primitives",
                         help="the objects of the single-object trials: 'test' (the catalogue's novel objects, "
                              "--trials per category), 'primitives' (all 12), 'graspable' (the 10 narrower than the "
@@ -954,6 +956,17 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"unknown method {args.method!r}; registered: {', '.join(names())}")
     if args.trials < 1:
         raise UserError(f"--trials must be at least 1, got {args.trials}")
+    detector = None
+    if args.model:
+        from ..detect import load_detector
+
+        detector = load_detector(args.model)
+        if detector.name != args.method:
+            raise UserError(f"{args.model} holds a {detector.name!r} model, not {args.method!r}")
+    elif getattr(create(args.method), "fitted", True) is False:
+        raise UserError(f"method {args.method!r} must be trained first: pass --model FILE "
+                        "(made by `python -m grasplib evaluate --save-model FILE`)")
+    args.detector = detector
     setup = Setup(trial=replace(TrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
                                 hold=args.hold))
     objects: tuple[Primitive, ...] = ()
@@ -971,7 +984,8 @@ def run(args: argparse.Namespace) -> int:
             objects = tuple(primitive(n.strip()) for n in args.objects.split(","))
         except KeyError as e:
             raise UserError(f"--objects {args.objects!r}: {e.args[0]}") from None
-    report: dict = {"method": args.method, "objects": args.objects, "seed": args.seed, "ik": args.ik,
+    report: dict = {"method": args.method, "model": paths.relative(args.model) if args.model else None,
+                    "objects": args.objects, "seed": args.seed, "ik": args.ik,
                     "calibration_error": args.calibration_error, "hold_s": args.hold,
                     "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
                                 + ("novel objects: dataset test scenes with physics labels, then unlabelled drops"
@@ -989,7 +1003,8 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
     if args.clear:
         outs = []
         for k in range(args.trials):
-            outs.append(clear_table(clearing_spec(args.clear, args.seed * 1000 + k), args.method, setup))
+            outs.append(clear_table(clearing_spec(args.clear, args.seed * 1000 + k), args.method, setup,
+                                    detector=args.detector))
         report["clearing"] = {
             "n_objects": args.clear, "scenes": len(outs),
             "grasp_success": round(metrics.rate([a.held for o in outs for a in o.attempts]), 4),
@@ -1010,7 +1025,7 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
             report["unlabelled_catalogue_scenes"] = sum(isinstance(q, CatalogueScene) for q in specs)
         else:
             specs = single_object_specs(objects, args.trials, args.seed)
-        outs = [run_trial(s, args.method, setup) for s in specs]
+        outs = [run_trial(s, args.method, setup, detector=args.detector) for s in specs]
         report.update(summarise(outs))
         if args.rows:
             report["rows"] = [o.to_dict() for o in outs]
