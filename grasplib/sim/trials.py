@@ -155,13 +155,14 @@ def primitive(name: str) -> Primitive:
 
 @dataclass(frozen=True)
 class SceneSpec:
-    """A table-top scene: objects, and the seed that places them (random positions within ``spread`` m of the
-    table centre, random yaw; kept ``min_gap`` m apart)."""
+    """A table-top scene: objects, and the seed that places them (random positions within ``spread`` m of
+    ``centre`` (m, the table centre by default), random yaw; kept ``min_gap`` m apart)."""
 
     objects: tuple[Primitive, ...]
     seed: int = 0
     spread: float = 0.10
     min_gap: float = 0.02
+    centre: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -235,7 +236,7 @@ def place(spec: SceneSpec, rng: np.random.Generator, max_tries: int = 200) -> li
              for q in spec.objects]
     for i, _ in enumerate(spec.objects):
         for _try in range(max_tries):
-            x, y = rng.uniform(-spec.spread, spec.spread, 2)
+            x, y = rng.uniform(-spec.spread, spec.spread, 2) + np.asarray(spec.centre)
             yaw = float(rng.uniform(-np.pi, np.pi))
             if all(np.hypot(x - a, y - b) >= radii[i] + radii[j] + spec.min_gap
                    for j, (a, b, _) in enumerate(placed)):
@@ -844,13 +845,15 @@ def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) 
 
 def clearing_spec(n: int, seed: int, pool: tuple[Primitive, ...] = PRIMITIVES[:-2], max_draws: int = 20) -> SceneSpec:
     """A table-clearing scene of ``n`` distinct graspable primitives (``n ≤ len(pool)``), spread over
-    ``±(0.12 + 0.012 n)`` m; objects and placement are redrawn (up to ``max_draws`` times) until they fit apart."""
+    ``±(0.12 + 0.012 n)`` m around a point 8 cm nearer the robot than the table centre (a top-down grasp 0.8 m
+    from the base is at the limit of the Panda's reach); objects and placement are redrawn (up to ``max_draws``
+    times) until they fit apart."""
     if not 1 <= n <= len(pool):
         raise ValueError(f"a clearing scene takes 1 to {len(pool)} objects, got {n}")
     for draw in range(max_draws):
         rng = np.random.default_rng([seed, draw])
         objs = tuple(pool[i] for i in rng.choice(len(pool), size=n, replace=False))
-        spec = SceneSpec(objs, seed=seed, spread=0.12 + 0.012 * n, min_gap=0.015)
+        spec = SceneSpec(objs, seed=seed, spread=0.12 + 0.012 * n, min_gap=0.015, centre=(-0.08, 0.0))
         try:
             place(spec, np.random.default_rng(spec.seed))
             return spec
