@@ -62,7 +62,7 @@ FAILURES = (
     "no_depth",  # the rectangle holds no valid depth reading: no 3-D pose
     "unreachable",  # the grasp or pregrasp pose lies beyond the arm's reach
     "ik_failure",  # IK did not converge on a pose within reach
-    "collision_on_approach",  # the arm touched an object (or the table) before closing
+    "collision_on_approach",  # the robot touched an object (the target or a neighbour) before closing
     "timeout",  # a motion did not reach its goal in the time allowed
     "missed",  # the fingers closed on nothing
     "slipped",  # the object was grasped but fell during the lift or the hold
