@@ -294,3 +294,25 @@ def from_view_boxes(boxes: np.ndarray, prep: Prepared, theta: float) -> np.ndarr
     p[:, 3] *= s
     p[:, 4] *= s
     return p
+
+
+def strip_pixels(image: np.ndarray, params: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The pixels of one full-resolution rectangle's three strips (top jaw, middle, bottom jaw), for figures.
+
+    ``image`` ``(H, W)`` float; ``params`` one rectangle in centre form. The image is rotated by the rectangle's
+    own angle (bilinear, :func:`grasplib.rectangles.rotation`), the rectangle rounded to whole pixels of the
+    rotated image and split by :func:`grasplib.search.strip_bounds`. Returns three 1-D float arrays (empty when
+    the rectangle leaves the image).
+    """
+    img = np.asarray(image, np.float32)
+    x, y, theta, w, h = np.asarray(params, float)
+    affine, (rows, cols) = rect.rotation(theta, img.shape)
+    rot = cv2.warpAffine(img, affine, (cols, rows), flags=cv2.INTER_LINEAR, borderValue=np.nan)
+    r, c, n, m, _ = rect.to_jiang(np.array([[x, y, theta, w, h]]), img.shape)[0]
+    n_i, m_i = max(3, int(round(n))), max(1, int(round(m)))
+    r_i, c_i = int(round(r + (n - n_i) / 2)), int(round(c + (m - m_i) / 2))
+    if r_i < 0 or c_i < 0 or r_i + n_i > rows or c_i + m_i > cols:
+        return np.zeros(0), np.zeros(0), np.zeros(0)
+    patch = rot[r_i : r_i + n_i, c_i : c_i + m_i]
+    a, b = strip_bounds(n_i)
+    return tuple(p.ravel().astype(float) for p in (patch[:a], patch[a:b], patch[b:]))
