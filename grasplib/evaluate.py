@@ -205,6 +205,27 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def summarise(result: dict, key: str = "object_name") -> dict:
+    """Accuracies of a :func:`crossval` result grouped by ``key`` (``object_name``: the Cornell category, as the
+    rows of Jiang's Table I; or ``object_id``), their unweighted mean over groups, and the mean over images.
+
+    Returns ``{"groups": {name: {"images", "point", "rectangle", "cornell"}}, "mean_over_groups": {...},
+    "over_images": {...}, "images": n}`` with accuracies as fractions.
+    """
+    metrics_ = ("point", "rectangle", "cornell")
+    groups: dict = {}
+    for row in result["images"]:
+        groups.setdefault(str(row.get(key)), []).append(row)
+    table = {name: {"images": len(rows), **{m: float(np.mean([r[m] for r in rows])) for m in metrics_}}
+             for name, rows in sorted(groups.items())}
+    rows = result["images"]
+    return {"groups": table,
+            "mean_over_groups": {m: float(np.mean([g[m] for g in table.values()])) if table else None
+                                 for m in metrics_},
+            "over_images": {m: float(np.mean([r[m] for r in rows])) if rows else None for m in metrics_},
+            "images": len(rows)}
+
+
 def _emit(result: dict, out: str | None) -> None:
     text = json.dumps(result, sort_keys=True, default=_json_default)
     if out:

@@ -120,16 +120,37 @@ class View:
 def view(prep: Prepared, theta: float) -> View:
     """Rotate the prepared frame for grasp angle ``theta`` and apply the filter bank(s) in the rotated frame."""
     affine, (rows, cols) = rect.rotation(theta, prep.shape)
-    warp = [cv2.warpAffine(c, affine, (cols, rows), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            for c in prep.channels]
-    ones = np.ones(prep.shape, np.uint8)
-    valid = cv2.warpAffine(ones, affine, (cols, rows), flags=cv2.INTER_NEAREST, borderValue=0).astype(bool)
-    responses = [filters.rgb_bank(np.stack(warp[:3]))]
-    base = [warp[0]]
+
+    def warp(chans):  # one channel at a time
+        return np.stack([cv2.warpAffine(c, affine, (cols, rows), flags=cv2.INTER_LINEAR,
+                                        borderMode=cv2.BORDER_REPLICATE) for c in chans])
+
+    valid = _valid_mask(float(theta), prep.shape)
+    ycc = warp(prep.channels[:3])
+    responses = [filters.rgb_bank(ycc)]
+    base = [ycc[0]]
     if prep.use_depth:
-        responses.append(filters.depth_bank(warp[3]))
-        base.append(warp[4])
+        dep = warp(prep.channels[3:5])
+        responses.append(filters.depth_bank(dep[0]))
+        base.append(dep[1])
     return View(float(theta), (rows, cols), np.concatenate(responses), np.stack(base), valid)
+
+
+_VALID_CACHE: dict = {}
+
+
+def _valid_mask(theta: float, shape: tuple[int, int]) -> np.ndarray:
+    """Pixels of the rotated canvas that fall inside the image (nearest-neighbour warp of ones), cached."""
+    key = (round(theta, 12), tuple(shape))
+    if key not in _VALID_CACHE:
+        affine, (rows, cols) = rect.rotation(theta, shape)
+        ones = np.ones(shape, np.uint8)
+        mask = cv2.warpAffine(ones, affine, (cols, rows), flags=cv2.INTER_NEAREST, borderValue=0).astype(bool)
+        mask.flags.writeable = False
+        if len(_VALID_CACHE) > 256:
+            _VALID_CACHE.clear()
+        _VALID_CACHE[key] = mask
+    return _VALID_CACHE[key]
 
 
 def sample_responses(v: View, n: int, rng: np.random.Generator) -> np.ndarray:
