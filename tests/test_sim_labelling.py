@@ -106,7 +106,8 @@ def test_grading_rule():
     t = lab.TrialConfig()
     assert (t.max_tries, t.good_successes) == (5, 4)
     assert lab.grade(5, 5) == 2 and lab.grade(4, 5) == 1 and lab.grade(3, 5) == 0 and lab.grade(0, 2) == 0
-    assert lab.decided(0, 2) and lab.decided(3, 5) and not lab.decided(1, 1) and not lab.decided(3, 4)
+    assert lab.decided(1, 3) and lab.decided(3, 5) and lab.decided(0, 5)
+    assert not lab.decided(1, 1) and not lab.decided(3, 4) and not lab.decided(0, 2) and not lab.decided(0, 4)
 
 
 def test_matrix_to_quat_matches_scipy():

@@ -34,7 +34,7 @@ from .. import paths
 
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
-FORMAT = 1
+FORMAT = 2  # 2: negatives rest on max_tries failures
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class BuildPlan:
     seed: int = 3
     single: int = 340
     clutter: int = 85
-    antipodal: int = 10
+    antipodal: int = 8
     random: int = 6
     clutter_antipodal: int = 4
     clutter_random: int = 2
@@ -127,14 +127,14 @@ def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
                 c["round"] = rounds - 1
                 candidates.append(labeller.label(c, spec.noise_seed, len(candidates)))
             pos = sum(c["grade"] >= 1 for c in candidates)
-            neg = sum(c["rate"] == 0 and len(c["outcomes"]) > 0 for c in candidates)
+            neg = sum(c["rate"] == 0 and len(c["outcomes"]) >= labeller.trial.max_tries for c in candidates)
             if (pos >= plan.min_positives and neg >= plan.min_negatives) or not new:
                 break
         visible = [int((frame.object_ids == i + 1).sum()) for i in range(len(bodies))]
     finally:
         world.close()
     pos = sum(c["grade"] >= 1 for c in candidates)
-    neg = sum(c["rate"] == 0 and len(c["outcomes"]) > 0 for c in candidates)
+    neg = sum(c["rate"] == 0 and len(c["outcomes"]) >= labeller.trial.max_tries for c in candidates)
     return {"format": FORMAT, "name": name, "kind": kind, "index": index,
             "split": sorted({specs[i].split for i in ids})[0],
             "objects": [{"id": i, "name": specs[i].name, "category": specs[i].category, "pixels": v}
@@ -242,9 +242,10 @@ def load_records(root: Path = DEFAULT_OUT, kind: str | None = None) -> list[dict
 
 
 def positives_negatives(record: dict) -> tuple[list[dict], list[dict]]:
-    """The record's Cornell positives (grade ≥ 1) and negatives (tried, never succeeded)."""
+    """The record's Cornell positives (grade ≥ 1) and negatives (failed every one of ``max_tries`` tries)."""
     pos = [c for c in record["candidates"] if c["grade"] >= 1]
-    neg = [c for c in record["candidates"] if c["rate"] == 0 and len(c["outcomes"]) > 0]
+    tries = record["config"]["trial"]["max_tries"]
+    neg = [c for c in record["candidates"] if c["rate"] == 0 and len(c["outcomes"]) >= tries]
     return pos, neg
 
 

@@ -8,9 +8,9 @@ random angle and width. Each candidate is lifted to a 7-D gripper pose by :func:
 gripper of three boxes (palm and two prismatic fingers) held by a fixed constraint: start ``pregrasp`` back along
 the approach, move in, close with a bounded force, lift ``lift`` straight up, shake, hold; success means an object
 is still between the fingers above the table. Each candidate is tried under fresh small perturbations of its pose
-(:class:`TrialConfig`), stopping once its grade is decided, and the success rate gives Le 2010's grade:
-``2`` Very Good (all ``max_tries`` succeed), ``1`` Good (at least ``good_successes``), ``0`` Bad; a Bad candidate
-with no success at all is a Cornell *negative*.
+(:class:`TrialConfig`), stopping once its grade is decided (see :func:`decided`), and the success rate gives
+Le 2010's grade: ``2`` Very Good (all ``max_tries`` succeed), ``1`` Good (at least ``good_successes``), ``0`` Bad;
+a candidate that failed all ``max_tries`` tries is a Cornell *negative*.
 
 Objects are reset between trials with ``saveState`` / ``restoreState``; the world is never rebuilt per trial.
 Everything is deterministic for a seed: each candidate's perturbations come from its own generator
@@ -62,7 +62,7 @@ class TrialConfig:
     above the table); ``shake_amplitude`` / ``shake_angle`` / ``shake_frequency`` the shake; ``held_height`` how
     far an object must have risen to count as held. Perturbations per try: ``sigma_position`` in the plane normal
     to the approach, ``sigma_depth`` along it, ``sigma_angle`` about it. Grades: ``max_tries`` tries at most, Very
-    Good if all succeed, Good if at least ``good_successes`` can still... succeed, Bad otherwise."""
+    Good if all succeed, Good if at least ``good_successes`` succeed, Bad otherwise."""
 
     pregrasp: float = 0.10
     approach_time: float = 0.3
