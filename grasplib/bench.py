@@ -7,7 +7,8 @@ Measured on one thread (``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = 1``, ``cv2.se
 * ``first_step_ms``: the first step — downsampling, the 2 × 17 filters, binning and score maps for each of the 12
   orientations, and the exact search for the top ``T`` (median over ``--repeats``);
 * ``two_step_total_ms``: the whole detection, first step + the advanced features and second-step ranking of the
-  ``T`` candidates (median); the target is ≤ 100 ms;
+  ``T`` candidates (median); the target is ≤ 100 ms. ``two_step_total_cpu_ms`` is the same in process CPU time,
+  and ``load_average_1min`` the machine's load while measuring: on a busy machine wall times exceed CPU times;
 * ``search_fast_ms`` / ``search_brute_ms``: the search alone on the same 12 score maps, by
   :func:`grasplib.search.max_sum_rectangles` and by :func:`grasplib.search.brute_force` (same contract: every row
   range, every column range), their ratio, and whether the two returned the same rectangles.
@@ -50,12 +51,12 @@ def _single_thread():
     return threadpool_limits(limits=1)
 
 
-def _median_ms(fn, repeats: int) -> float:
+def _median_ms(fn, repeats: int, clock=time.perf_counter) -> float:
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return round(1e3 * float(np.median(times)), 2)
 
 
@@ -70,6 +71,7 @@ def bench_search(frame, det, repeats: int = 20, brute: bool = True) -> dict:
         det.detect(frame)  # warm-up
         first = _median_ms(lambda: det._first_step(det._prepare(frame), keep_maps=det.two_step), repeats)
         total = _median_ms(lambda: det.detect(frame), repeats)
+        total_cpu = _median_ms(lambda: det.detect(frame), repeats, time.process_time)
         maps = []
         for theta in det._thetas():
             v = J.view(prep, theta)
@@ -87,7 +89,8 @@ def bench_search(frame, det, repeats: int = 20, brute: bool = True) -> dict:
                "orientations": len(maps), "top": cfg.top, "n_range": list(det.n_range),
                "m_range": list(det.m_range), "method": det.name, "repeats": repeats, "threads": 1,
                "first_step_ms": first, "two_step_total_ms": total, "target_two_step_ms": TARGET_MS,
-               "meets_target": bool(total <= TARGET_MS), "search_fast_ms": fast_ms}
+               "meets_target": bool(total <= TARGET_MS), "search_fast_ms": fast_ms,
+               "two_step_total_cpu_ms": total_cpu, "load_average_1min": round(os.getloadavg()[0], 2)}
         if brute:
             t0 = time.perf_counter()
             slow = run(search.brute_force)
