@@ -110,10 +110,11 @@ def grade(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> in
 
 
 def decided(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> bool:
-    """Whether further tries can no longer change the grade: the tries are used up, or too many have failed to
-    reach Good."""
+    """Whether to stop trying a candidate: the tries are used up, or it can no longer reach Good *and* has
+    succeeded at least once. A candidate that has never succeeded is tried ``max_tries`` times, so that a Cornell
+    negative rests on ``max_tries`` failures, not two (with two, a fifth of them succeeded when re-executed)."""
     failures = tries - successes
-    return tries >= config.max_tries or failures > config.max_tries - config.good_successes
+    return tries >= config.max_tries or (failures > config.max_tries - config.good_successes and successes > 0)
 
 
 def matrix_to_quat(R: np.ndarray) -> list[float]:
