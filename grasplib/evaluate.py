@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections import Counter
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,25 @@ def read_folder(root: Path | str) -> list[Frame]:
     return frames
 
 
+def iter_folder(root: Path | str) -> Iterator[Frame]:
+    """The images of a Cornell-layout folder one at a time (sorted by id), so that a large test folder is never
+    held in memory; errors as :func:`read_folder`."""
+    from .datasets import cornell
+
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"{root} is not a folder")
+    try:
+        ids = sorted(cornell.scan(root))
+        if not ids:
+            raise UserError(f"{root} holds no Cornell image (pcdNNNNr.png)")
+        index = cornell.read_index(root)
+        for i in ids:
+            yield cornell.read_frame(root, i, index=index)
+    except cornell.CornellFormatError as e:
+        raise UserError(str(e)) from None
+
+
 def labelled(frames: list[Frame]) -> tuple[list[Frame], int]:
     """The frames with at least one positive rectangle, and how many had none."""
     keep = [f for f in frames if len(f.positives) > 0]
@@ -70,7 +90,7 @@ def train_frames(method: str, frames: list[Frame], seed: int = 0, **config) -> d
     return det.fit(labelled(frames)[0])
 
 
-def evaluate_frames(det: detectors.Detector, frames: list[Frame], point_threshold: float = POINT_THRESHOLD_PX,
+def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_threshold: float = POINT_THRESHOLD_PX,
                     per_image: bool = False) -> dict:
     """Top-1 accuracy of a trained detector on ``frames`` by the three metrics (see the module docstring).
 
@@ -185,7 +205,7 @@ def run(args: argparse.Namespace) -> int:
         frames, n = labelled(frames)
         train += frames
         n_train_unlabelled += n
-    test = read_folder(args.test)
+    test = iter_folder(args.test)  # streamed: read, detected and dropped one image at a time
     if not train:
         raise UserError(f"no labelled training image in {', '.join(args.train)}")
     det = detectors.create(args.method, seed=args.seed)
