@@ -158,6 +158,11 @@ def _integral(F):
 
 
 _CHUNK = 1 << 22  # row-range prefix sums held at once, in float64 elements (32 MB)
+# Cost model of _best_gain's two exact methods for bounded widths (both give the same maximum, bit for bit):
+# the per-column scan costs ~6 numpy calls per column, each ~_CALL_COST element-operations of overhead plus one
+# per row range; the per-width method costs ~2 whole-array passes per allowed width. Measured on this machine.
+_CALL_COST = 1000
+_DIRECT_WIDTHS = 3
 
 
 def _best_gain(PT, m_min, m_max):
@@ -166,10 +171,18 @@ def _best_gain(PT, m_min, m_max):
     ``PT`` ``(W+1, R)``: column ``t`` is the prefix sum ``P`` of one row range over the columns ``0..W``. Returns
     ``(R,)``: ``max_j P[j] − min {P[i] : j − m_max ≤ i ≤ j − m_min}``, the exact best column-range score. One pass
     over the columns; the sliding-window minimum is van Herk / Gil-Werman's (blocks of the window length, suffix
-    minima of each block precomputed), so both the free and the bounded jaw size cost O(W) per row range.
+    minima of each block precomputed), so both the free and the bounded jaw size cost O(W) per row range. When only
+    a few widths are allowed, ``max_m max_j (P[j] − P[j − m])`` over the whole array, width by width, is faster
+    (``O(W · (m_max − m_min + 1))`` per row range in far fewer numpy calls) and gives the same maximum.
     """
     K = PT.shape[0] - m_min  # candidate window ends k = j − m_min, for j = m_min .. W
     L = m_max - m_min + 1  # window length
+    if L < K and L <= _DIRECT_WIDTHS * (1 + _CALL_COST / PT.shape[1]):
+        # few allowed widths: one whole-array pass per width m beats a per-column loop of Python-level calls
+        best = np.full(PT.shape[1], -np.inf)
+        for m in range(m_min, m_max + 1):
+            np.maximum(best, (PT[m:] - PT[:-m]).max(axis=0), out=best)
+        return best
     suffix = None
     if L < K:  # bounded window: suffix minima within each block [qL, (q+1)L)
         suffix = PT[:K].copy()

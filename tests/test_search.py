@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -50,7 +52,24 @@ def test_strip_bounds_known_values():
             search.strip_bounds(bad)
 
 
-def test_fast_equals_brute_force_on_random_maps():
+@pytest.fixture(params=["scan", "per-width"])
+def bounded_method(request, monkeypatch):
+    """Run a test with each of the two exact methods for bounded jaw sizes (see ``search._best_gain``)."""
+    monkeypatch.setattr(search, "_DIRECT_WIDTHS", 0 if request.param == "scan" else 10**9)
+    return request.param
+
+
+@contextlib.contextmanager
+def _method(name):
+    saved = search._DIRECT_WIDTHS
+    search._DIRECT_WIDTHS = 0 if name == "scan" else 10**9
+    try:
+        yield
+    finally:
+        search._DIRECT_WIDTHS = saved
+
+
+def test_fast_equals_brute_force_on_random_maps(bounded_method):
     rng = np.random.default_rng(20110509)
     cases = 0
     for trial in range(400):
@@ -80,7 +99,7 @@ def test_fast_equals_brute_force_on_random_maps():
     assert cases == 400
 
 
-def test_larger_maps_and_many_heights():
+def test_larger_maps_and_many_heights(bounded_method):
     rng = np.random.default_rng(7)
     for H, W, n_range, m_range in ((40, 33, (3, 25), None), (31, 45, (1, 31), (4, 12)), (20, 64, (5, 9), (1, 70))):
         F = rng.standard_normal((3, H, W))
@@ -161,7 +180,7 @@ def test_suppression_rule_and_plain_top_list():
     assert kept[0, 4] == plain[0, 4]
 
 
-def test_min_score_cuts_the_result_exactly():
+def test_min_score_cuts_the_result_exactly(bounded_method):
     rng = np.random.default_rng(21)
     F = rng.standard_normal((3, 25, 28))
     for m_range, suppress in ((None, 0.5), ((3, 9), 0.3), (None, None)):
@@ -201,7 +220,8 @@ def test_integer_maps_with_ties_match_brute_force_exactly(data):
                                   .map(lambda t: (t[0], max(t)))), label="m_range")
     suppress = data.draw(st.sampled_from([None, 0.0, 0.5, 0.75]), label="suppress")
     top = data.draw(st.integers(1, 20), label="top")
-    fast = search.max_sum_rectangles(F, (n_min, n_max), m_range, top=top, suppress=suppress)
+    with _method(data.draw(st.sampled_from(["scan", "per-width"]), label="bounded method")):
+        fast = search.max_sum_rectangles(F, (n_min, n_max), m_range, top=top, suppress=suppress)
     brute = search.brute_force(F, (n_min, n_max), m_range, top=top, suppress=suppress)
     _same(fast, brute)
     _check_contract(F, fast, (n_min, n_max), m_range, top, suppress)
