@@ -353,17 +353,22 @@ def max_sum_rectangles(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[i
     kept unless its IoU with an already kept rectangle exceeds ``suppress`` (``None``: keep the plain top list;
     each row range contributes one rectangle, so they are still all different).
 
+    Scores are differences of cumulative sums over the map, so their absolute rounding error is about 1e-16 times
+    the largest partial sum: a penalty for forbidden pixels should be no larger than needed (e.g. just above what
+    any allowed rectangle can score), not an arbitrary 1e6.
+
     Rectangles are never empty: on an all-negative map the best one is the least negative (at least ``n_min`` rows
     and ``max(1, m_min)`` columns), unlike footnote 1's scan, which may return the empty submatrix with score 0.
 
     Complexity: ``O(H·W)`` for the integral images, then ``O(N_n · H · W)`` for the ``N_n · H`` row ranges of the
     ``N_n = n_max − n_min + 1`` heights (each column score O(1) from cumulative sums, one Kadane pass with a prefix
-    or sliding-window minimum per row range), i.e. ``O(H²W)`` when ``n`` is free — Jiang's ``O(n²m)``; brute force
-    is ``O(N_n · H · W²)``. The column range of a row-range winner is recovered (``O(W)``) only for the candidates
-    the selection looks at; the greedy suppression walks the sorted list in blocks of ``max(2·top, 128)``,
-    testing each block against the kept rectangles and its survivors against each other. Numpy vectorises each
-    step over all row ranges at once (held in chunks of at most 4M float64 values), so the Python-level loops run
-    over columns and heights, never over rectangles.
+    or sliding-window minimum per row range — or, when at most a few jaw sizes are allowed, one pass per size), i.e.
+    ``O(H²W)`` when ``n`` is free — Jiang's ``O(n²m)``; brute force is ``O(N_n · H · W²)``. The column range of a
+    row-range winner is recovered (``O(W)``) only for the candidates the selection looks at; the greedy
+    suppression walks the sorted list in blocks of ``max(2·top, 128)``, testing each block against the kept
+    rectangles and its survivors against each other. Numpy vectorises each step over all row ranges at once (held
+    in chunks of at most 4M float64 values), so the Python-level loops run over columns and heights, never over
+    rectangles.
 
     Parameters
     ----------
@@ -402,7 +407,7 @@ def brute_force(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[int, int
     """The exhaustive reference of :func:`max_sum_rectangles`, with the identical contract and result.
 
     Every row range and every allowed column range is scored (the row range's column scores by direct summation of
-    its three strips, each column range then in O(1)): ``O(N_n · H · (H·W + W²))`` time, Jiang's ``O(n²m²)``.
+    its three strips, each column range then in O(1)): ``O(N_n · H · (n_max·W + W²))`` time, Jiang's ``O(n²m²)``.
     The same :func:`strip_bounds`, tie rule and distinctness rule apply. Parameters and return value as in
     :func:`max_sum_rectangles`.
     """
