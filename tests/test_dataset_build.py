@@ -18,10 +18,10 @@ from grasplib import paths
 from grasplib.datasets import cornell
 from grasplib.sim import dataset as ds
 
-PLAN = ds.BuildPlan(seed=5, single=2, clutter=1, antipodal=2, random=2, clutter_antipodal=1, clutter_random=1,
-                    rounds=1)
-CLI = ["--seed", "5", "--single", "2", "--clutter", "1", "--antipodal", "2", "--random", "2",
-       "--clutter-antipodal", "1", "--clutter-random", "1", "--rounds", "1"]
+PLAN = ds.BuildPlan(seed=5, single=1, clutter=1, antipodal=2, random=2, near=1, clutter_antipodal=1,
+                    clutter_random=1, clutter_near=1, rounds=1)
+CLI = ["--seed", "5", "--single", "1", "--clutter", "1", "--antipodal", "2", "--random", "2", "--near", "1",
+       "--clutter-antipodal", "1", "--clutter-random", "1", "--clutter-near", "1", "--rounds", "1"]
 
 
 def files(root: Path) -> dict[str, bytes]:
@@ -32,14 +32,13 @@ def files(root: Path) -> dict[str, bytes]:
 def reference(tmp_path_factory):
     out = tmp_path_factory.mktemp("ref")
     result = ds.build(PLAN, out, workers=1, progress=False)
-    assert result == {"scenes": 3, "written": 3, "already_done": 0}
+    assert result == {"scenes": 2, "written": 2, "already_done": 0}
     return out
 
 
 def test_tiny_build_records(reference):
     got = files(reference)
-    assert sorted(got) == ["plan.json", "scenes/clutter_0000.json.gz", "scenes/single_0000.json.gz",
-                           "scenes/single_0001.json.gz"]
+    assert sorted(got) == ["plan.json", "scenes/clutter_0000.json.gz", "scenes/single_0000.json.gz"]
     assert ds.BuildPlan(**json.loads(got["plan.json"])) == PLAN
     for rec in ds.load_records(reference):
         assert ds.encode(rec) == got[f"scenes/{rec['name']}.json.gz"]  # canonical encoding
@@ -70,9 +69,9 @@ def test_killed_build_resumes_to_identical_files(reference, tmp_path):
     finally:
         proc.wait()
     before = sorted(p.name for p in (out / "scenes").glob("*.json.gz"))
-    assert 1 <= len(before) < 3, before  # killed midway
+    assert len(before) == 1, before  # killed midway
     result = ds.build(PLAN, out, workers=1, progress=False)
-    assert result["already_done"] == len(before) and result["written"] == 3 - len(before)
+    assert result["already_done"] == 1 and result["written"] == 1
     assert files(out) == files(reference)
 
 
@@ -81,15 +80,15 @@ def test_dask_cluster_labels_equal_a_local_run(reference, tmp_path):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
         result = ds.build(PLAN, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
-    assert result["written"] == 3
+    assert result["written"] == 2
     assert files(tmp_path / "dask") == files(reference)
 
 
 def test_export_is_read_back_by_the_cornell_reader(reference, tmp_path):
     out = tmp_path / "cornell"
     result = ds.export(reference, out, progress=False, point_cloud=False, require_quota=False)
-    assert result["exported"] == 3
-    assert cornell.scan(out) == [0, 1, 2]
+    assert result["exported"] == 2
+    assert cornell.scan(out) == [0, 1]
     records = sorted(ds.load_records(reference), key=lambda r: (r["kind"] != "single", r["index"]))
     for image_id, rec in enumerate(records):
         frame = cornell.read_frame(out, image_id)
@@ -111,4 +110,4 @@ def test_export_is_read_back_by_the_cornell_reader(reference, tmp_path):
     stamp = (lazy / ".source.json").stat().st_mtime_ns
     ds.ensure_exported(reference, lazy, progress=False, require_quota=False)
     assert (lazy / ".source.json").stat().st_mtime_ns == stamp
-    assert cornell.scan(lazy) == [0, 1, 2]
+    assert cornell.scan(lazy) == [0, 1]

@@ -34,7 +34,7 @@ from .. import paths
 
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
-FORMAT = 2  # 2: negatives rest on max_tries failures
+FORMAT = 3  # 2: negatives rest on max_tries failures; 3: near-miss candidates
 
 
 @dataclass(frozen=True)
@@ -49,9 +49,11 @@ class BuildPlan:
     single: int = 340
     clutter: int = 85
     antipodal: int = 8
-    random: int = 6
+    random: int = 4
+    near: int = 4
     clutter_antipodal: int = 4
     clutter_random: int = 2
+    clutter_near: int = 1
     rounds: int = 3
     min_positives: int = 3
     min_negatives: int = 5
@@ -109,18 +111,21 @@ def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
     frame, world, bodies = sc.render_frame(spec, catalogue)
     try:
         camera, ideal = frame.meta["camera"], frame.meta["ideal_depth"]
-        per = (plan.antipodal, plan.random) if kind == "single" else (plan.clutter_antipodal, plan.clutter_random)
+        per = ((plan.antipodal, plan.random, plan.near) if kind == "single"
+               else (plan.clutter_antipodal, plan.clutter_random, plan.clutter_near))
         labeller = lab.Labeller(world, bodies, camera, ideal)
         candidates: list[dict] = []
         rounds = 0
         pos = neg = 0
         while rounds < plan.rounds:
             rng = np.random.default_rng([spec.noise_seed, 101, rounds])
-            # later rounds sample only what is missing: antipodal pairs for positives, random rectangles for negatives
-            a, r = per
+            # later rounds sample only what is missing: antipodal pairs for positives, random rectangles and near
+            # misses for negatives
+            a, r, m = per
             if rounds > 0:
-                a, r = (a if pos < plan.min_positives else 0), (r if neg < plan.min_negatives else 0)
-            cconf = lab.CandidateConfig(antipodal_per_object=a, random_per_object=r)
+                a = a if pos < plan.min_positives else 0
+                r, m = (r, m) if neg < plan.min_negatives else (0, 0)
+            cconf = lab.CandidateConfig(antipodal_per_object=a, random_per_object=r, near_per_object=m)
             new = lab.sample_candidates(ideal, frame.object_ids, frame.K, rng, cconf)
             rounds += 1
             for c in new:
@@ -372,8 +377,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     b.add_argument("--seed", type=int, default=d.seed)
     b.add_argument("--antipodal", type=int, default=d.antipodal, help="antipodal candidates per object (single)")
     b.add_argument("--random", type=int, default=d.random, help="random candidates per object (single)")
+    b.add_argument("--near", type=int, default=d.near, help="near-miss candidates per object (single)")
     b.add_argument("--clutter-antipodal", type=int, default=d.clutter_antipodal)
     b.add_argument("--clutter-random", type=int, default=d.clutter_random)
+    b.add_argument("--clutter-near", type=int, default=d.clutter_near)
     b.add_argument("--rounds", type=int, default=d.rounds, help="candidate rounds at most per scene")
     b.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="local processes (default: all cores)")
     b.add_argument("--scheduler", default=None, help="Dask distributed scheduler address (tcp://host:port)")
@@ -395,12 +402,12 @@ def run(args: argparse.Namespace) -> int:
     from ..cli import UserError
 
     if args.action == "build":
-        for flag in ("single", "clutter", "antipodal", "random", "workers", "rounds"):
+        for flag in ("single", "clutter", "antipodal", "random", "near", "workers", "rounds"):
             if getattr(args, flag) < 0:
                 raise UserError(f"--{flag} must be >= 0, got {getattr(args, flag)}")
         plan = BuildPlan(seed=args.seed, single=args.single, clutter=args.clutter, antipodal=args.antipodal,
-                         random=args.random, clutter_antipodal=args.clutter_antipodal,
-                         clutter_random=args.clutter_random, rounds=args.rounds)
+                         random=args.random, near=args.near, clutter_antipodal=args.clutter_antipodal,
+                         clutter_random=args.clutter_random, clutter_near=args.clutter_near, rounds=args.rounds)
         result = build(plan, args.out, workers=args.workers, scheduler=args.scheduler,
                        progress=not args.no_progress)
     elif args.action == "export":

@@ -3,7 +3,8 @@
 Candidates (:func:`sample_candidates`) cover every visible object: *antipodal* pairs — two points where a line
 through the object meets a depth edge (or the object's silhouette) with edge normals within ``antipodal_deg`` of
 the line, the rectangle spanning them plus a margin — and *random* rectangles centred on the object's mask with a
-random angle and width. Each candidate is lifted to a 7-D gripper pose by :func:`grasplib.camera.rectangle_to_pose`
+random angle and width — and, optionally, *near misses* centred on the table just outside the object. Each
+candidate is lifted to a 7-D gripper pose by :func:`grasplib.camera.rectangle_to_pose`
 (approach along the optical axis, Jiang 2011 §III) on the ideal depth, then executed (:func:`run_trial`) with a
 gripper of three boxes (palm and two prismatic fingers) held by a fixed constraint: start ``pregrasp`` back along
 the approach, move in, close with a bounded force, lift ``lift`` straight up, shake, hold; success means an object
@@ -88,13 +89,16 @@ class TrialConfig:
 @dataclass(frozen=True)
 class CandidateConfig:
     """The candidate sampler (pixels unless stated). ``margin`` m added on each side of an antipodal pair;
-    ``random_width`` range (m) of random rectangles' openings; ``min_pixels`` smallest visible object labelled."""
+    ``random_width`` range (m) of random rectangles' openings; ``near_per_object`` near-miss rectangles centred
+    ``near_offset`` (m) outside the silhouette; ``min_pixels`` smallest visible object labelled."""
 
     antipodal_per_object: int = 12
     random_per_object: int = 8
     antipodal_deg: float = 30.0
     margin: float = 0.012
     random_width: tuple[float, float] = (0.02, 0.10)
+    near_per_object: int = 0
+    near_offset: tuple[float, float] = (0.015, 0.04)
     edge_jump: float = 0.006
     min_pixels: int = 150
     max_attempts: int = 200
@@ -347,10 +351,10 @@ def depth_edges(ideal_depth: np.ndarray, jump: float) -> np.ndarray:
 def sample_candidates(ideal_depth: np.ndarray, object_ids: np.ndarray, K: cam.Intrinsics, rng: np.random.Generator,
                       config: CandidateConfig = CandidateConfig(),
                       gripper: GripperConfig = GripperConfig()) -> list[dict]:
-    """Candidate rectangles covering every visible object (see the module docstring).
+    """Candidate rectangles covering every visible object (see the module docstring), plus optional near misses.
 
     Returns dicts ``{"rect": [x, y, theta, w, h] (centre form, pixels / radians, rounded to 1e-3), "object": i
-    (1-based index in the scene), "source": "antipodal" | "random"}``, objects in index order.
+    (1-based index in the scene), "source": "antipodal" | "random" | "near"}``, objects in index order.
     """
     edges = depth_edges(ideal_depth, config.edge_jump)
     gy, gx = np.gradient(np.nan_to_num(ideal_depth, nan=10.0).astype(np.float64))
@@ -410,6 +414,21 @@ def sample_candidates(ideal_depth: np.ndarray, object_ids: np.ndarray, K: cam.In
             theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
             w = float(rng.uniform(*config.random_width)) * px
             out.append(_cand(np.array([icols[k], irows[k]], float), theta, w, gripper.jaw * px, obj, "random"))
+        if config.near_per_object:
+            # near misses: centred on the table just outside the silhouette (the kind of rectangle a detector
+            # gets wrong by a few centimetres), pushed out from the mask's centroid through a boundary pixel
+            boundary = mask & ~cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            brows, bcols = np.nonzero(boundary)
+            centroid = np.array([cols.mean(), rows.mean()])
+            for _ in range(config.near_per_object):
+                k = int(rng.integers(len(brows)))
+                b = np.array([bcols[k], brows[k]], float)
+                d = b - centroid
+                d = d / (np.linalg.norm(d) or 1.0)
+                centre = b + d * float(rng.uniform(*config.near_offset)) * px
+                theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
+                w = float(rng.uniform(*config.random_width)) * px
+                out.append(_cand(centre, theta, w, gripper.jaw * px, obj, "near"))
     return out
 
 
