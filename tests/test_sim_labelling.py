@@ -116,3 +116,18 @@ def test_matrix_to_quat_matches_scipy():
     for R in Rotation.random(300, random_state=4).as_matrix():
         q, ref = np.array(lab.matrix_to_quat(R)), Rotation.from_matrix(R).as_quat()
         assert min(np.abs(q - ref).max(), np.abs(q + ref).max()) < 1e-9
+
+
+def test_near_misses_sit_just_outside_the_object(scene):
+    world, bodies, camera, ideal, ids = scene
+    cands = lab.sample_candidates(ideal, ids, K, np.random.default_rng(5), lab.CandidateConfig(near_per_object=6))
+    near = [c for c in cands if c["source"] == "near"]
+    assert len(near) == 6
+    ys, xs = np.nonzero(ids)
+    pix = np.column_stack([xs, ys]).astype(float)
+    ppm = K.fx / float(np.nanmedian(ideal[ids == 1]))
+    for c in near:
+        x, y = c["rect"][:2]
+        assert ids[int(round(y)), int(round(x))] == 0  # centred off the object …
+        gap = np.min(np.linalg.norm(pix - [x, y], axis=1)) / ppm
+        assert 0.005 < gap < 0.045, gap  # … but within a few centimetres of it
