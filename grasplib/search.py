@@ -296,6 +296,21 @@ def box_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return inter / (a[..., 2] * a[..., 3] + b[..., 2] * b[..., 3] - inter)
 
 
+def _clash(a: np.ndarray, b: np.ndarray, thr: float) -> np.ndarray:
+    """``box_iou(a, b) > thr`` for int32 boxes ``(N, 4)``, ``(M, 4)``: the same exact intersections and unions
+    (integers, exact for maps under 2³¹ pixels) and the same float64 division, the pairwise work done in place."""
+    inter = np.minimum.outer(a[:, 0] + a[:, 2], b[:, 0] + b[:, 2])
+    inter -= np.maximum.outer(a[:, 0], b[:, 0])
+    np.maximum(inter, 0, out=inter)
+    dc = np.minimum.outer(a[:, 1] + a[:, 3], b[:, 1] + b[:, 3])
+    dc -= np.maximum.outer(a[:, 1], b[:, 1])
+    np.maximum(dc, 0, out=dc)
+    inter *= dc
+    union = np.add.outer(a[:, 2] * a[:, 3], b[:, 2] * b[:, 3])
+    union -= inter
+    return inter / union > thr
+
+
 def _select(cands, top, suppress, min_score=None):
     """The top ``top`` distinct candidates, best first (see :func:`max_sum_rectangles` for the rule)."""
     r, n, score, locate = cands
@@ -303,27 +318,27 @@ def _select(cands, top, suppress, min_score=None):
     if min_score is not None:  # lower candidates never change a decision about higher ones: cut them first
         order = order[: int(np.count_nonzero(score >= min_score))]
 
-    def boxes_of(pos):  # boxes [r, c, n, m] of the sorted positions pos
+    def boxes_of(pos):  # integer boxes [r, c, n, m] of the sorted positions pos
         idx = order[pos]
         c, m = locate(idx)
-        return np.column_stack([r[idx], c, n[idx], m]).astype(float)
+        return np.column_stack([r[idx], c, n[idx], m]).astype(np.int32)
 
     if suppress is None:
         pos = np.arange(min(top, len(order)))
-        return np.column_stack([boxes_of(pos), score[order[pos]]])
+        return np.column_stack([boxes_of(pos).astype(float), score[order[pos]]])
     # Greedy suppression, block by block down the sorted list, so that the work is O(top · block) and not
     # O(top · all row ranges): a block's members are first checked against everything kept so far, then walked
     # in order with their pairwise IoU matrix.
     thr, block, start = float(suppress), max(2 * top, 128), 0
-    kept_boxes, kept_scores = np.zeros((0, 4)), np.zeros(0)
+    kept_boxes, kept_scores = np.zeros((0, 4), np.int32), np.zeros(0)
     while start < len(order):
         pos = np.arange(start, min(start + block, len(order)))
         start += block
         boxes = boxes_of(pos)
         if len(kept_boxes):
-            boxes_pos = np.flatnonzero(~(box_iou(kept_boxes, boxes) > thr).any(axis=0))
+            boxes_pos = np.flatnonzero(~_clash(kept_boxes, boxes, thr).any(axis=0))
             pos, boxes = pos[boxes_pos], boxes[boxes_pos]
-        clash = box_iou(boxes, boxes) > thr  # only among the survivors of the kept ones
+        apart = ~_clash(boxes, boxes, thr)  # only among the survivors of the kept ones
         alive = np.ones(len(pos), bool)
         new = []
         for k in range(len(pos)):
@@ -331,12 +346,12 @@ def _select(cands, top, suppress, min_score=None):
                 new.append(k)
                 if len(kept_scores) + len(new) == top:
                     break
-                alive &= ~clash[k]
+                alive &= apart[k]
         kept_boxes = np.concatenate([kept_boxes, boxes[new]])
         kept_scores = np.concatenate([kept_scores, score[order[pos[new]]]])
         if len(kept_scores) >= top:
             break
-    return np.column_stack([kept_boxes, kept_scores])
+    return np.column_stack([kept_boxes.astype(float), kept_scores])
 
 
 def max_sum_rectangles(F: np.ndarray, n_range: tuple[int, int], m_range: tuple[int, int] | None = None,
