@@ -268,3 +268,10 @@ def test_scaling_table_reports_agreement():
     assert all(t > 0 for t in table["fast_ms"]) and all(t > 0 for t in table["brute_ms"])
     assert sorted(table) == sorted(["sizes", "fast_ms", "brute_ms", "brute_repeats", "ratio", "agree", "n_range",
                                     "m_range", "top", "suppress", "repeats", "seed"])
+
+
+def test_scaling_table_skips_brute_force_beyond_its_budget():
+    table = search.scaling_table(sizes=(8, 16, 24), n_range=(2, 6), repeats=1, brute_budget_s=0.0)
+    assert table["brute_ms"][0] > 0 and table["brute_ms"][1:] == [None, None]  # measured once, then predicted
+    assert table["ratio"][1:] == [None, None] and table["agree"] == [True, None, None]
+    assert table["brute_repeats"] == [1, 0, 0] and all(t > 0 for t in table["fast_ms"])
