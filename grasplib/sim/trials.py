@@ -1025,10 +1025,18 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
             if args.labelled_only:
                 specs = [q for q in specs if isinstance(q, DatasetScene)]
             report["labelled_dataset_scenes"] = sum(isinstance(q, DatasetScene) for q in specs)
+            report["dataset_scenes"] = sorted(q.name for q in specs if isinstance(q, DatasetScene))
             report["unlabelled_catalogue_scenes"] = sum(isinstance(q, CatalogueScene) for q in specs)
         else:
             specs = single_object_specs(objects, args.trials, args.seed)
-        outs = [run_trial(s, args.method, setup, detector=args.detector) for s in specs]
+        outs, skipped = [], Counter()
+        for spec in specs:
+            try:
+                outs.append(run_trial(spec, args.method, setup, detector=args.detector))
+            except FileNotFoundError as e:  # a dataset scene removed while the experiment ran (a rebuild)
+                print(f"skipped: {e}", file=sys.stderr)
+                skipped["dataset scene missing"] += 1
+        report["skipped"] = dict(sorted(skipped.items()))
         report.update(summarise(outs))
         if args.rows:
             report["rows"] = [o.to_dict() for o in outs]
