@@ -193,6 +193,11 @@ class TrialOutcome:
     ik_iterations: int
     sim_time: float
 
+    @classmethod
+    def from_dict(cls, d: dict) -> TrialOutcome:
+        """The inverse of :meth:`to_dict` (a row of a ``trials --rows`` report)."""
+        return cls(**{**d, "objects": tuple(d["objects"]), "categories": tuple(d["categories"])})
+
     def to_dict(self) -> dict:
         d = asdict(self)
         d["objects"] = list(self.objects)
@@ -1069,6 +1074,12 @@ class Snapshots:
         self._stage = stage
         rgb, _, _ = render(scene.world.client, self.camera, scene.lighting)
         self.images.append((stage, round(t, 2), rgb))
+
+
+def first_trials(report: dict, n: int) -> dict:
+    """:func:`summarise` of the rows of a single-object report whose trial index (``seed % 1000``) is below ``n``:
+    the same scenes as a run made with ``--trials n`` and the same ``--seed``."""
+    return summarise([TrialOutcome.from_dict(r) for r in report["rows"] if r["seed"] % 1000 < n])
 
 
 def load_report(name: str) -> dict | None:
