@@ -33,10 +33,9 @@ def jacquard_root() -> Path:
 
 def relative(path: Path | str) -> str:
     """``path`` relative to the repository (or its parent) for printing: notebooks never print machine paths."""
-    p = Path(path).resolve()
-    for base in (REPO, REPO.parent):
-        try:
-            return p.relative_to(base).as_posix() if base == REPO else "../" + p.relative_to(base).as_posix()
-        except ValueError:
-            continue
+    # absolute but not resolved: a shared folder reached through a symlink keeps the name it was given
+    p = Path(os.path.abspath(path))
+    for base, prefix in ((REPO, ""), (REPO.parent, "../")):
+        if p.is_relative_to(base):
+            return prefix + p.relative_to(base).as_posix()
     return p.name
