@@ -491,7 +491,9 @@ class Scene:
         world = create_world(setup.world)
         camera = EyeToHandCamera.from_config(setup.camera)
         if setup.trial.calibration_error > 0:
-            camera = camera.with_calibration_error(rng, setup.trial.calibration_error)
+            # its own generator: the scene (placement, sensor noise) is the same with and without the error
+            camera = camera.with_calibration_error(np.random.default_rng([spec.seed, 7]),
+                                                   setup.trial.calibration_error)
         if isinstance(spec, DatasetScene):
             return cls._from_dataset(spec, setup, rng)
         if isinstance(spec, CatalogueScene):
@@ -544,7 +546,9 @@ class Scene:
         cam_cfg = replace(setup.camera, K=rc.K, near=rc.near, far=rc.far)
         camera = EyeToHandCamera(config=cam_cfg, T_world_cam=rc.T_world_cam, T_world_cam_believed=rc.T_world_cam)
         if setup.trial.calibration_error > 0:
-            camera = camera.with_calibration_error(rng, setup.trial.calibration_error)
+            # its own generator: the scene (placement, sensor noise) is the same with and without the error
+            camera = camera.with_calibration_error(np.random.default_rng([spec.seed, 7]),
+                                                   setup.trial.calibration_error)
         scene = cls(world, load_panda(c, setup.robot), camera, setup, spec.seed, sspec.lighting_obj)
         by_id = objs.by_id(catalogue)
         for o, body in zip(sspec.objects, bodies, strict=True):
