@@ -1102,17 +1102,17 @@ def stage_table(reports: dict[str, dict], key: str = "per_object") -> str:
     methods = list(reports)
     rows = sorted({k for r in reports.values() for k in r[key]})
     width = max(len(k) for k in rows + ["Total"]) + 2
-    head = "".join(f"{m[:22]:^24}" for m in methods)
-    sub = "".join(f"{'pred reach hold':^24}" for _ in methods)
-    lines = [" " * width + head, f"{'object':<{width}}" + sub]
+    cw = 27
+    lines = [" " * width + "".join(f"{m[:cw - 2]:^{cw}}" for m in methods),
+             f"{'object':<{width}}" + "".join(f"{' pred reach  hold     n':<{cw}}" for _ in methods)]
     for k in rows + ["Total"]:
         cells = []
         for m in methods:
             r = reports[m] if k == "Total" else reports[m][key].get(k)
             if r is None:
-                cells.append(f"{'':^24}")
+                cells.append(" " * cw)
                 continue
             cells.append(f"{_pct(r['prediction_correct'])} {_pct(r['reaching_success'])} "
-                         f"{_pct(r['grasp_hold_success'])}   n={r['trials']:<3}"[:24].ljust(24))
+                         f"{_pct(r['grasp_hold_success'])} {r['trials']:5d}".ljust(cw))
         lines.append(f"{k:<{width}}" + "".join(cells))
     return "\n".join(lines)
