@@ -24,10 +24,10 @@ from dataclasses import asdict, dataclass
 
 import cv2
 import numpy as np
-import pybullet as p
 
 from .. import camera as cam
 from .. import rectangles as rect
+from ._pybullet import p
 from .objects import MAX_OPENING
 from .render import Camera
 from .world import World

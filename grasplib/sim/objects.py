@@ -19,10 +19,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 import pybullet_data
 
 from .. import paths
+from ._pybullet import p
 
 MAX_OPENING = 0.08  # m, the parallel gripper's largest opening (issue #3)
 CATALOGUE_PATH = paths.DATA / "sim" / "catalogue.json"

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import pybullet as p
 
 from ..camera import Intrinsics, normals
+from ._pybullet import p
 
 KINECT_FOCAL = 525.0  # px at 640×480 (the Kinect v1 RGB camera)
 

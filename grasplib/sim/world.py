@@ -9,12 +9,15 @@ pybullet state.
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 import pybullet_data
-from pybullet_utils.bullet_client import BulletClient
+
+from ._pybullet import BulletClient, p
 
 
 @dataclass(frozen=True)
@@ -51,9 +54,25 @@ class SettleConfig:
     max_steps: int = 1200
 
 
+@contextlib.contextmanager
+def _quiet_fd1():
+    """PyBullet's C code prints ``argv[0]=`` on file descriptor 1 at every connect; send it to /dev/null so that
+    notebooks (nbval compares their text) and the command line show only their own output."""
+    sys.stdout.flush()
+    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, 1)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
 def make_client() -> BulletClient:
     """A fresh headless PyBullet client (``p.DIRECT``) with ``pybullet_data`` on its search path."""
-    client = BulletClient(connection_mode=p.DIRECT)
+    with _quiet_fd1():
+        client = BulletClient(connection_mode=p.DIRECT)
     client.setAdditionalSearchPath(pybullet_data.getDataPath())
     return client
 
