@@ -43,20 +43,7 @@ def read_folder(root: Path | str) -> list[Frame]:
 
     Raises :class:`grasplib.cli.UserError` carrying the reader's message for a missing folder or malformed file.
     """
-    from .datasets import cornell
-
-    root = Path(root)
-    if not root.is_dir():
-        raise UserError(f"{root} is not a folder")
-    try:
-        ids = sorted(cornell.scan(root))
-        if not ids:
-            raise UserError(f"{root} holds no Cornell image (pcdNNNNr.png)")
-        index = cornell.read_index(root)
-        frames = [cornell.read_frame(root, i, index=index) for i in ids]
-    except cornell.CornellFormatError as e:
-        raise UserError(str(e)) from None
-    return frames
+    return list(iter_folder(root))
 
 
 def iter_folder(root: Path | str) -> Iterator[Frame]:

@@ -1,26 +1,39 @@
-"""PyBullet imported without its build-time banner: ``import pybullet`` prints "pybullet build time: …" on the
-process's stderr from C code, which reaches a notebook's output only sometimes (it depends on how the kernel
-captures file descriptors) and so breaks nbval's comparison. Import ``p`` and ``BulletClient`` from here."""
+"""PyBullet without the noise its C code prints, and the one place that silences it.
+
+``import pybullet`` prints "pybullet build time: …" on the process's stderr and every client connection prints
+``argv[0]=`` on stdout, both from C code: they reach a notebook's output only sometimes (it depends on how the kernel
+captures file descriptors) and so break nbval's comparison. Import ``p`` and ``BulletClient`` from here, and wrap a
+connection in :func:`quiet_native_stdout`.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 
 
-def _load():
-    sys.stderr.flush()
-    saved = os.dup(2)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 2)
+@contextlib.contextmanager
+def silenced_fd(fd: int):
+    """Send what native code writes on file descriptor ``fd`` (1 or 2) to /dev/null for the duration."""
+    (sys.stdout if fd == 1 else sys.stderr).flush()
+    saved, devnull = os.dup(fd), os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
     try:
-        import pybullet
-        from pybullet_utils.bullet_client import BulletClient
+        yield
     finally:
-        os.dup2(saved, 2)
+        os.dup2(saved, fd)
         os.close(saved)
         os.close(devnull)
-    return pybullet, BulletClient
 
 
-p, BulletClient = _load()
+def quiet_native_stdout():
+    """Silence native prints on stdout (PyBullet's ``argv[0]=`` at every connect)."""
+    return silenced_fd(1)
+
+
+with silenced_fd(2):
+    import pybullet as p
+    from pybullet_utils.bullet_client import BulletClient
+
+__all__ = ["BulletClient", "p", "quiet_native_stdout", "silenced_fd"]

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet_data
 
-from ._pybullet import BulletClient, p
+from ._pybullet import BulletClient, p, quiet_native_stdout
 from .robot import (
     ARM_JOINTS,
     FINGER_JOINTS,
@@ -33,7 +33,6 @@ from .robot import (
     RobotConfig,
     matrix_to_quaternion,
     pose_matrix,
-    quiet_native_stdout,
 )
 
 

@@ -16,9 +16,6 @@ Frames: world ``+z`` up, metres (see :mod:`grasplib.sim.world`). Everything take
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -109,22 +106,6 @@ class Panda:
         half = float(np.clip(opening, 0.0, self.config.max_opening)) / 2
         self.client.setJointMotorControlArray(self.body, list(FINGER_JOINTS), p.POSITION_CONTROL,
                                               targetPositions=[half, half], forces=[force, force])
-
-
-@contextlib.contextmanager
-def quiet_native_stdout():
-    """Silence what C code prints on file descriptor 1 for the duration (PyBullet prints ``argv[0]=`` whenever a
-    client connects), so that notebooks and the command line show only their own output."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    try:
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def pose_matrix(position, quaternion) -> np.ndarray:

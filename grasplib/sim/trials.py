@@ -43,7 +43,7 @@ from ..camera import DepthMissingError, rectangle_to_pose
 from ..detectors import create, names
 from ..frame import Frame
 from . import ik as ikmod
-from ._pybullet import p
+from ._pybullet import p, quiet_native_stdout
 from .render import Lighting, SensorModel
 from .robot import (
     CameraConfig,
@@ -52,7 +52,6 @@ from .robot import (
     RobotConfig,
     gripper_rotation,
     load_panda,
-    quiet_native_stdout,
 )
 from .world import World, WorldConfig, create_world
 

@@ -9,15 +9,12 @@ pybullet state.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
 from dataclasses import dataclass
 
 import numpy as np
 import pybullet_data
 
-from ._pybullet import BulletClient, p
+from ._pybullet import BulletClient, p, quiet_native_stdout
 
 
 @dataclass(frozen=True)
@@ -54,24 +51,9 @@ class SettleConfig:
     max_steps: int = 1200
 
 
-@contextlib.contextmanager
-def _quiet_fd1():
-    """PyBullet's C code prints ``argv[0]=`` on file descriptor 1 at every connect; send it to /dev/null so that
-    notebooks (nbval compares their text) and the command line show only their own output."""
-    sys.stdout.flush()
-    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-    os.dup2(devnull, 1)
-    try:
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
 def make_client() -> BulletClient:
     """A fresh headless PyBullet client (``p.DIRECT``) with ``pybullet_data`` on its search path."""
-    with _quiet_fd1():
+    with quiet_native_stdout():
         client = BulletClient(connection_mode=p.DIRECT)
     client.setAdditionalSearchPath(pybullet_data.getDataPath())
     return client
