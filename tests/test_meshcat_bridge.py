@@ -21,12 +21,18 @@ def _commands(html: str) -> list[dict]:
     return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
 
 
-def test_exported_html_holds_the_recorded_animation_of_the_trial(tmp_path):
+def _recorded_trial(path):
     setup = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=1.0))
     rec = mb.record(fps=10)
     o = T.run_trial(T.SceneSpec((T.primitive("cube"),), seed=5), "oracle", setup, observer=rec.observer)
     assert o.held and rec.frames > 20
-    path = mb.export_html(rec, tmp_path / "trial.html")
+    return rec, mb.export_html(rec, path)
+
+
+def test_exported_html_holds_the_recorded_animation_of_the_trial(tmp_path):
+    rec, path = _recorded_trial(tmp_path / "trial.html")
+    # the same trial recorded again exports the same bytes (meshcat's time-based ids are renumbered)
+    assert _recorded_trial(tmp_path / "again.html")[1].read_bytes() == path.read_bytes()
     html = path.read_text()
     assert "MeshCat.Viewer" in html and "<script" in html  # the viewer itself is embedded: self-contained
     cmds = _commands(html)

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import functools
 import os
+import re
+import uuid
 from pathlib import Path
 
 import meshcat
@@ -39,6 +41,7 @@ from ._pybullet import p
 from .robot import EyeToHandCamera, pose_matrix
 
 _WHITE = (1.0, 1.0, 1.0, 1.0)
+_UUID = re.compile(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}")
 
 
 # -- an in-process window -----------------------------------------------------------------------------------------
@@ -53,9 +56,21 @@ class OfflineWindow:
         self.tree = SceneTree()
         self.web_url = ""
         self.server_proc = None
+        self._ids: dict[str, str] = {}
+
+    def _renumber(self, x):
+        """meshcat names geometries and materials by time-based ``uuid1``; renumber them in order of first use so
+        that the same scene exports the same bytes (figures/ must not change on a re-run)."""
+        if isinstance(x, dict):
+            return {k: self._renumber(v) for k, v in x.items()}
+        if isinstance(x, list):
+            return [self._renumber(v) for v in x]
+        if isinstance(x, str) and _UUID.fullmatch(x):
+            return self._ids.setdefault(x, str(uuid.UUID(int=len(self._ids) + 1)))
+        return x
 
     def send(self, command) -> None:
-        data = command.lower()
+        data = self._renumber(command.lower())
         packed = umsgpack.packb(data)
         path = [x for x in data["path"].split("/") if x]
         kind = data["type"]
