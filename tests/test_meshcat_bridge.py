@@ -2,7 +2,11 @@
 
 import base64
 import re
+import subprocess
+import sys
+import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -122,9 +126,23 @@ def test_markers_are_drawn():
             "/meshcat/rectangle/opening", "/meshcat/rectangle/plates"} <= paths
 
 
+@pytest.mark.parametrize("ending", ["exit", "SIGKILL"])
+def test_live_viewer_server_dies_with_the_process(ending):
+    """Also when the process is killed, as nbval and JupyterLab stop kernels (no atexit handler runs then)."""
+    code = ("import os, signal; from grasplib.sim import meshcat_bridge as mb; "
+            "print(mb.live_viewer().window.server_proc.pid, flush=True)"
+            + ("; os.kill(os.getpid(), signal.SIGKILL)" if ending == "SIGKILL" else ""))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
+    pid = int(out.split()[-1])
+    for _ in range(100):  # the kernel delivers the parent-death signal asynchronously
+        if not Path(f"/proc/{pid}").exists():
+            break
+        time.sleep(0.05)
+    assert not Path(f"/proc/{pid}").exists(), "the meshcat server outlived the process that started it"
+
+
 def test_live_server_listens_on_loopback_only_and_is_shut_down():
-    meshcat = pytest.importorskip("meshcat")
-    vis = meshcat.Visualizer()
+    vis = mb.live_viewer()
     try:
         assert vis.url().startswith("http://127.0.0.1:")
         world = create_world()

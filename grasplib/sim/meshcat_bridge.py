@@ -23,9 +23,14 @@ recording and export in tests and notebooks. :func:`close` shuts a live server d
 
 from __future__ import annotations
 
+import atexit
+import ctypes
 import functools
 import os
 import re
+import signal
+import subprocess
+import sys
 import uuid
 from pathlib import Path
 
@@ -119,12 +124,45 @@ def offline_visualizer() -> meshcat.Visualizer:
     return meshcat.Visualizer(window=OfflineWindow())
 
 
+def _die_with_parent() -> None:
+    """In the child, before exec: ask Linux to SIGTERM it when its parent dies (a killed Jupyter kernel runs no
+    atexit handler, so meshcat's own clean-up never comes)."""
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def live_viewer() -> meshcat.Visualizer:
+    """A live ``meshcat.Visualizer`` whose server listens on 127.0.0.1 and dies with this process, even when the
+    process is killed (as nbval and JupyterLab stop kernels); :func:`close` stops it earlier."""
+    from meshcat.servers.zmqserver import match_web_url, match_zmq_url
+
+    proc = subprocess.Popen([sys.executable, "-u", "-m", "meshcat.servers.zmqserver"], stdout=subprocess.PIPE,
+                            stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL, start_new_session=True,
+                            preexec_fn=_die_with_parent if sys.platform == "linux" else None)
+    line = ""
+    while "zmq_url" not in line:  # the server prints its zmq url, then its web url
+        line = proc.stdout.readline().decode()
+        if not line and proc.poll() is not None:
+            raise RuntimeError(f"the meshcat server exited at start with code {proc.returncode}")
+    zmq_url = match_zmq_url(line.strip())
+    match_web_url(proc.stdout.readline().decode().strip())
+    atexit.register(_stop, proc)
+    vis = meshcat.Visualizer(zmq_url=zmq_url)
+    vis.window.server_proc = proc
+    return vis
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
 def close(vis: meshcat.Visualizer) -> None:
     """Shut down the server a ``meshcat.Visualizer()`` started (nothing to do for an offline one)."""
     proc = getattr(vis.window, "server_proc", None)
-    if proc is not None and proc.poll() is None:
-        proc.kill()
-        proc.wait()
+    if proc is not None:
+        _stop(proc)
 
 
 # -- geometry -----------------------------------------------------------------------------------------------------
