@@ -57,10 +57,10 @@ def cornell_metric(predicted: np.ndarray, labels: np.ndarray, min_iou: float = 0
 
 def dcg_at_k(grades: np.ndarray, scores: np.ndarray, k: int | None, gain: str) -> float:
     """Discounted cumulative gain of ``grades`` ordered by ``scores`` (ties share their average gain, as sklearn)."""
-    grades, scores = np.asarray(grades, float), np.asarray(scores, float)
-    g = 2.0**grades - 1.0 if gain == "exponential" else grades
     if gain not in ("exponential", "linear"):
         raise ValueError(f"gain must be 'exponential' or 'linear', got {gain!r}")
+    grades, scores = np.asarray(grades, float), np.asarray(scores, float)
+    g = 2.0**grades - 1.0 if gain == "exponential" else grades
     n = len(g)
     k = n if k is None else min(k, n)
     discount = 1.0 / np.log2(np.arange(n) + 2.0)
