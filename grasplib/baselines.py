@@ -33,6 +33,12 @@ JAW_RATIO = 0.4
 MIN_JAW_PX = 10.0
 
 
+def has_object_mask(frame: Frame) -> bool:
+    """Whether :func:`object_mask` can segment ``frame`` (a background depth frame and depth, or object ids)."""
+    bg = frame.background
+    return (bg is not None and bg.depth is not None and frame.depth is not None) or frame.object_ids is not None
+
+
 def object_mask(frame: Frame, threshold: float = 0.006, min_pixels: int = 30) -> np.ndarray:
     """Object pixels ``H×W`` bool of a frame (Zhang 2019 Eq. 6: depth background subtraction).
 
@@ -40,16 +46,16 @@ def object_mask(frame: Frame, threshold: float = 0.006, min_pixels: int = 30) ->
     readings valid), cleaned by a 3×3 morphological opening. Otherwise ``frame.object_ids > 0``. Connected
     components smaller than ``min_pixels`` are dropped. Raises ``ValueError`` when the frame has neither.
     """
+    if not has_object_mask(frame):
+        raise ValueError(f"frame {frame.name!r} has neither a background depth frame nor object ids: "
+                         "no object mask can be computed")
     if frame.background is not None and frame.background.depth is not None and frame.depth is not None:
         bg, d = frame.background.depth, frame.depth
         with np.errstate(invalid="ignore"):
             mask = np.isfinite(bg) & np.isfinite(d) & (bg - d > threshold)
         mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
-    elif frame.object_ids is not None:
-        mask = frame.object_ids > 0
     else:
-        raise ValueError(f"frame {frame.name!r} has neither a background depth frame nor object ids: "
-                         "no object mask can be computed")
+        mask = frame.object_ids > 0
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
     keep = np.zeros(n, bool)
     keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_pixels
@@ -106,10 +112,21 @@ def sample_on_mask(mask: np.ndarray, rng: np.random.Generator, n: int = 20) -> n
 
 
 class _Baseline:
-    """Shared plumbing: no training, parameters saved as JSON."""
+    """Shared plumbing: no training, parameters saved as JSON. ``seed`` is accepted by every baseline, as by every
+    registered detector, so that ``evaluate`` and the trials create them alike."""
 
     name = "baseline"
     needs_depth = True
+    needs_mask = True  # segments the objects (:func:`object_mask`)
+
+    def __init__(self, seed: int = 0):
+        self.seed = int(seed)
+
+    def skip_reason(self, frame: Frame) -> str | None:
+        """Why ``frame`` cannot be detected on (``evaluate`` skips and counts it), or None."""
+        if self.needs_mask and not has_object_mask(frame):
+            return "no object mask (method needs a background depth frame or object ids)"
+        return None
 
     def fit(self, frames: list[Frame]) -> _Baseline:
         """Nothing to learn; returns ``self``."""
@@ -126,23 +143,23 @@ class _Baseline:
 class RandomCandidate(_Baseline):
     """A random candidate of the dataset's sampler on the segmented objects (Zhang 2019 "No RF").
 
-    ``random_state`` seeds the draws; the generator of a frame is ``default_rng([random_state,
+    ``seed`` seeds the draws; the generator of a frame is ``default_rng([seed,
     frame.meta["seed"]])`` so that a frame's answer does not depend on how many frames came before it. All
     candidates are returned in a random order (random scores); the first is the one a trial executes. When the
     sampler finds nothing (no depth), :func:`sample_on_mask` (``n`` rectangles) is used instead.
     """
 
-    def __init__(self, random_state: int = 0, n: int = 20):
-        self.random_state = int(random_state)
+    def __init__(self, seed: int = 0, n: int = 20):
+        super().__init__(seed)
         self.n = int(n)
 
     def params(self) -> dict:
-        return {"random_state": self.random_state, "n": self.n}
+        return {"seed": self.seed, "n": self.n}
 
     def detect(self, frame: Frame) -> Detections:
         from .sim.labelling import CandidateConfig, sample_candidates
 
-        rng = np.random.default_rng([self.random_state, int(frame.meta.get("seed", 0))])
+        rng = np.random.default_rng([self.seed, int(frame.meta.get("seed", 0))])
         mask = object_mask(frame)
         cands = np.zeros((0, 5))
         if frame.depth is not None:
@@ -184,6 +201,8 @@ class CentroidAxis(_Baseline):
 class Oracle(_Baseline):
     """The frame's labelled positives, best grade first (ties keep the label order); score = grade. A frame
     without positives gives no detection."""
+
+    needs_depth = needs_mask = False
 
     def detect(self, frame: Frame) -> Detections:
         pos = np.asarray(frame.positives, float).reshape(-1, 4, 2)

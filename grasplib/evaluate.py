@@ -14,6 +14,10 @@ This is how ``data/results/table1_*.json``, read by ``notebooks/04_ranking.ipynb
 
     python -m grasplib evaluate --method jiang2011-two-step-rgbd --root ../shared/data/cornell \
         --split data/splits/cornell_object_wise_5fold.txt --out data/results/table1_jiang2011-two-step-rgbd.json
+
+``--sim [--training general|object-specific] [--kind single|clutter|all]`` runs the same on the simulated dataset
+(:func:`sim_holdout`): trained on the images of its training objects, tested on those of its novel test objects,
+which is how ``data/results/table1_sim_*.json`` is made.
 """
 
 from __future__ import annotations
@@ -81,8 +85,9 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
                     per_image: bool = False) -> dict:
     """Top-1 accuracy of a trained detector on ``frames`` by the three metrics (see the module docstring).
 
-    Frames without a positive label, and frames without depth for a detector that needs depth, are skipped and
-    counted by reason. A frame on which nothing is detected counts as wrong by every metric (and is counted).
+    Frames without a positive label, frames without depth for a detector that needs depth, and frames the detector's
+    ``skip_reason`` rejects (a baseline that segments needs a background depth frame) are skipped and counted by
+    reason. A frame on which nothing is detected counts as wrong by every metric (and is counted).
 
     Returns
     -------
@@ -100,6 +105,10 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
             continue
         if getattr(det, "needs_depth", False) and not f.has_depth:
             skipped["no depth (method needs depth)"] += 1
+            continue
+        reason = det.skip_reason(f) if hasattr(det, "skip_reason") else None
+        if reason:
+            skipped[reason] += 1
             continue
         d = det.detect(f)
         evaluated += 1
@@ -130,6 +139,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--test", metavar="DIR", help="the Cornell-layout folder to evaluate on")
     p.add_argument("--split", metavar="FILE", help="k-fold cross-validation with this split file (needs --root)")
     p.add_argument("--root", metavar="DIR", help="the Cornell-layout folder the split file describes")
+    p.add_argument("--sim", action="store_true",
+                   help="Table I on the simulated dataset: train on its train objects, test on its novel objects "
+                        "(--root: its Cornell export, default data/cache/sim_cornell made on first use)")
+    p.add_argument("--training", choices=TRAINING, default="general", help="with --sim (default general)")
+    p.add_argument("--kind", choices=("single", "clutter", "all"), default="single",
+                   help="with --sim: which images (default single)")
     p.add_argument("--out", metavar="FILE", help="also write the JSON result to this file")
     p.add_argument("--seed", type=int, default=0, help="seed of the detector's random sampling (default 0)")
     p.add_argument("--point-threshold", type=float, default=POINT_THRESHOLD_PX,
@@ -175,9 +190,99 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
     return out
 
 
+TRAINING = ("general", "object-specific")
+
+
+def sim_frames(root: Path | str | None = None, kind: str = "single") -> list[Frame]:
+    """The labelled images of the simulated dataset's Cornell export (made on first use, see
+    :func:`grasplib.sim.dataset.ensure_exported`) of one ``kind`` (``single``, ``clutter`` or ``all``), each with
+    ``grades`` and ``meta`` ``split`` (object-wise: ``train`` / ``test``), ``category``, ``kind`` and ``scene``
+    from its side file."""
+    from .sim import dataset
+
+    root = dataset.ensure_exported(progress=False) if root is None else Path(root)
+    out = []
+    for f in iter_folder(root):
+        side_file = root / f"{f.meta['sources']['rgb'][: -len('r.png')]}sim.json"
+        try:
+            side = json.loads(side_file.read_text())
+        except (OSError, ValueError) as e:
+            msg = f"{paths.relative(side_file)}: not a readable side file of the simulated export ({e})"
+            raise UserError(msg) from None
+        if kind != "all" and side["kind"] != kind:
+            continue
+        f.grades = np.asarray(side["grades"], dtype=np.int64)
+        cats = sorted({o["category"] for o in side["objects"]})
+        f.meta.update(split=side["split"], kind=side["kind"], scene=side["name"], category="+".join(cats))
+        out.append(f)
+    return out
+
+
+def sim_holdout(method: str, training: str = "general", kind: str = "single", root: Path | str | None = None,
+                seed: int = 0, point_threshold: float = POINT_THRESHOLD_PX, save_model: Path | str | None = None
+                ) -> dict:
+    """Table I on the simulated dataset: train on the images of the *train* objects, test on the images of the
+    novel *test* objects (the object-wise split committed with the catalogue).
+
+    ``general`` training fits one detector on every training image; ``object-specific`` (Jiang 2011 §VI: "we only
+    train on objects from the same category being tested") fits one per category on that category's training
+    images and tests it on the same category's test images — categories whose objects are all test objects have
+    no such training set and are listed under ``categories_without_training``. Returns a :func:`crossval`-like
+    dict (one "fold" per trained detector; ``images`` rows also carry ``category`` and ``scene``). With
+    ``save_model`` the general detector is also saved there (for ``detect`` and ``trials --model``).
+    """
+    if training not in TRAINING:
+        raise UserError(f"unknown training {training!r}; known: {', '.join(TRAINING)}")
+    if save_model and training != "general":
+        raise UserError("--save-model with --sim saves the general detector: use --training general")
+    frames = sim_frames(root, kind)
+    train = [f for f in frames if f.meta["split"] == "train"]
+    test = [f for f in frames if f.meta["split"] == "test"]
+    if training == "general":
+        jobs = [("all", train, test)]
+        without = []
+    else:
+        cats = sorted({f.meta["category"] for f in test})
+        jobs = [(c, [f for f in train if f.meta["category"] == c], [f for f in test if f.meta["category"] == c])
+                for c in cats]
+        without = [c for c, tr, _ in jobs if not labelled(tr)[0]]
+        jobs = [j for j in jobs if j[0] not in without]
+    out = {"method": method, "seed": seed, "training": training, "kind": kind,
+           "root": paths.relative(root) if root else "data/cache/sim_cornell (export of data/sim)",
+           "split": "object-wise: data/sim/catalogue.json split (test = novel objects)",
+           "train_images": len(train), "test_images": len(test),
+           "categories_without_training": without,
+           "test_images_without_training": sum(f.meta["category"] in without for f in test),
+           "folds": [], "images": []}
+    for k, (name, tr, te) in enumerate(jobs):
+        det = train_frames(method, tr, seed=seed)
+        if save_model:
+            det.save(Path(save_model))
+            out["model"] = paths.relative(save_model)
+        res = evaluate_frames(det, te, point_threshold, per_image=True)
+        out["folds"].append({"fold": k, "trained_on": name, "train_images": len(tr), "test_images": len(te),
+                             "summary": getattr(det, "summary", {}),
+                             **{key: v for key, v in res.items() if key != "per_image"}})
+        meta = {int(f.meta["image_id"]): f.meta for f in te}
+        for row in res["per_image"]:
+            m = meta[int(row["image_id"])]
+            out["images"].append({**row, "image_id": int(row["image_id"]), "fold": k, "object_id": m["object_id"],
+                                  "object_name": m["object_name"], "category": m["category"],
+                                  "scene": m["scene"]})
+    out["images"].sort(key=lambda r: r["image_id"])
+    out["metrics"] = {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     if args.method not in detectors.names():
         raise UserError(f"unknown method {args.method!r}; known: {', '.join(detectors.names())}")
+    if args.sim:
+        if args.train or args.test or args.split:
+            raise UserError("--sim excludes --train/--test/--split")
+        _emit(sim_holdout(args.method, args.training, args.kind, args.root, args.seed, args.point_threshold,
+                          args.save_model), args.out)
+        return 0
     if args.split:
         if not args.root or args.train or args.test:
             raise UserError("--split needs --root and excludes --train/--test")

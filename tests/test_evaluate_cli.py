@@ -74,3 +74,17 @@ def test_malformed_label_file_is_a_user_error_naming_the_file(folders, tmp_path)
     assert out.stderr.startswith("error:") and "pcd0100cpos.txt" in out.stderr
     out = _run("evaluate", "--method", "no-such-method", "--train", str(train), "--test", str(train))
     assert out.returncode == 2 and "unknown method" in out.stderr
+
+
+def test_every_registered_baseline_runs_through_evaluate(folders):
+    train, test = folders
+    out = _run("evaluate", "--method", "oracle", "--train", str(train), "--test", str(test), "--seed", "1")
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["accuracy"] == {"point": 1.0, "rectangle": 1.0, "cornell": 1.0}  # its answer is a label
+    out = _run("evaluate", "--method", "centroid-axis", "--train", str(train), "--test", str(test))
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)  # real Cornell backgrounds are RGB only: nothing to segment with, so skipped
+    assert res["images_evaluated"] == 0
+    assert res["images_skipped"] == {"no depth (method needs depth)": 1,  # pcd1000
+                                     "no object mask (method needs a background depth frame or object ids)": 1}

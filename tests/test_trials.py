@@ -121,11 +121,11 @@ def test_background_subtraction_mask_and_random_candidates_lie_on_the_object():
     f = _synthetic_frame(0.3)
     mask = object_mask(f)
     assert abs(int(mask.sum()) - 80 * 24) < 120
-    d = RandomCandidate(random_state=3).detect(f)
+    d = RandomCandidate(seed=3).detect(f)
     assert len(d) >= 10 and np.all(np.diff(d.scores) <= 0)
     centres = rect.corners_to_centre(d.corners)[:, :2].round().astype(int)
     assert mask[centres[:, 1], centres[:, 0]].all()
-    again = RandomCandidate(random_state=3).detect(f)
+    again = RandomCandidate(seed=3).detect(f)
     np.testing.assert_array_equal(d.corners, again.corners)
 
 

@@ -1,0 +1,73 @@
+"""``evaluate --sim``: Table I on the simulated dataset, object-wise (train objects → novel test objects), with
+general and object-specific training, on a small export of committed scenes."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from grasplib import evaluate, paths
+from grasplib.cli import UserError
+from grasplib.sim import dataset
+
+# two training and one test image of tubes, one each of boxes, and a dumbbell (a test-only category)
+SCENES = ["single_0003", "single_0005", "single_0051", "single_0009", "single_0035", "single_0002"]
+
+
+@pytest.fixture(scope="module")
+def export(tmp_path_factory):
+    base = tmp_path_factory.mktemp("sim")
+    (base / "scenes").mkdir()
+    for name in SCENES:
+        shutil.copy(paths.DATA / "sim" / "scenes" / f"{name}.json.gz", base / "scenes")
+    out = base / "cornell"
+    dataset.export(base, out, progress=False, point_cloud=False)
+    return out
+
+
+def test_sim_frames_carry_split_category_and_grades(export):
+    frames = evaluate.sim_frames(export)
+    assert [f.meta["scene"] for f in frames] == sorted(SCENES)
+    by = {f.meta["scene"]: f for f in frames}
+    assert by["single_0003"].meta["split"] == "train" and by["single_0051"].meta["split"] == "test"
+    assert by["single_0003"].meta["category"] == "tube" and by["single_0002"].meta["category"] == "dumbbell"
+    for f in frames:
+        assert f.grades is not None and len(f.grades) == len(f.positives) and set(f.grades) <= {1, 2}
+
+
+def test_oracle_is_perfect_and_object_specific_skips_novel_categories(export):
+    general = evaluate.sim_holdout("oracle", "general", root=export)
+    assert general["train_images"] == 3 and general["test_images"] == 3
+    assert len(general["folds"]) == 1 and general["categories_without_training"] == []
+    assert sorted(r["scene"] for r in general["images"]) == ["single_0002", "single_0035", "single_0051"]
+    assert all(r["point"] and r["rectangle"] and r["cornell"] for r in general["images"])
+
+    specific = evaluate.sim_holdout("oracle", "object-specific", root=export)
+    assert specific["categories_without_training"] == ["dumbbell"]
+    assert specific["test_images_without_training"] == 1
+    assert [(f["trained_on"], f["train_images"], f["test_images"]) for f in specific["folds"]] == [
+        ("box", 1, 1), ("tube", 2, 1)]
+    assert sorted(r["category"] for r in specific["images"]) == ["box", "tube"]
+    summary = evaluate.summarise(specific, "category")
+    assert summary["over_images"] == {"point": 1.0, "rectangle": 1.0, "cornell": 1.0}
+    json.dumps(specific)  # the CLI prints it
+
+
+def test_detectors_are_trained_on_the_training_objects_only(export, tmp_path, monkeypatch):
+    seen = []
+    real = evaluate.train_frames
+
+    def spy(method, frames, seed=0, **config):
+        seen.append(sorted(f.meta["scene"] for f in frames))
+        return real(method, frames, seed=seed, **config)
+
+    monkeypatch.setattr(evaluate, "train_frames", spy)
+    evaluate.sim_holdout("oracle", "general", root=export)
+    evaluate.sim_holdout("oracle", "object-specific", root=export)
+    assert seen == [["single_0003", "single_0005", "single_0009"], ["single_0009"], ["single_0003", "single_0005"]]
+    with pytest.raises(UserError, match="general"):
+        evaluate.sim_holdout("oracle", "object-specific", root=export, save_model=tmp_path / "m.npz")
+    with pytest.raises(UserError, match="unknown training"):
+        evaluate.sim_holdout("oracle", "per-object", root=export)
