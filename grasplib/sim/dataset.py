@@ -24,6 +24,7 @@ import gzip
 import io
 import json
 import os
+import shutil
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -46,7 +47,7 @@ class BuildPlan:
     Rounds after the first sample only what is missing (antipodal pairs for positives, random for negatives)."""
 
     seed: int = 3
-    single: int = 340
+    single: int = 400
     clutter: int = 85
     antipodal: int = 8
     random: int = 4
@@ -314,18 +315,23 @@ def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None =
 
 
 def ensure_exported(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, progress: bool = True,
-                    require_quota: bool = True) -> Path:
+                    require_quota: bool = True, point_cloud: bool = False) -> Path:
     """The Cornell-layout export of ``root`` under ``out`` (default ``data/cache/sim_cornell``), regenerated on
-    first use — and again whenever the set of scene files changed (a stamp ``out/.source.json`` lists them with
-    their sizes). Returns ``out``; read it with :mod:`grasplib.datasets.cornell`."""
+    first use — and again whenever the set of scene files or the options changed (a stamp ``out/.source.json``
+    lists them with their sizes). Without ``point_cloud`` the ascii point clouds (12 MB an image) are left out:
+    the reader then takes depth from ``d.tiff`` and the nominal Kinect intrinsics, which are the simulated
+    camera's. Returns ``out``; read it with :mod:`grasplib.datasets.cornell`."""
     out = Path(out)
     files = sorted((Path(root) / "scenes").glob("*.json.gz"))
     stamp = json.dumps({"scenes": [[f.name, f.stat().st_size] for f in files], "require_quota": require_quota,
-                        "format": FORMAT}, sort_keys=True)
+                        "point_cloud": point_cloud, "format": FORMAT}, sort_keys=True)
     stamp_file = out / ".source.json"
     if stamp_file.is_file() and stamp_file.read_text() == stamp and (out / "z.txt").is_file():
         return out
-    export(root, out, progress=progress, require_quota=require_quota)
+    if stamp_file.is_file():  # a stale export of ours: clear its images so none of an older build survives
+        for old in sorted(out.glob("[0-9][0-9]")):
+            shutil.rmtree(old)
+    export(root, out, progress=progress, require_quota=require_quota, point_cloud=point_cloud)
     _atomic_write(stamp_file, stamp.encode())
     return out
 
