@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -111,3 +112,14 @@ def test_export_is_read_back_by_the_cornell_reader(reference, tmp_path):
     ds.ensure_exported(reference, lazy, progress=False, require_quota=False)
     assert (lazy / ".source.json").stat().st_mtime_ns == stamp
     assert cornell.scan(lazy) == [0, 1]
+
+
+def test_a_format_3_build_is_upgraded_to_the_files_of_a_fresh_build(reference, tmp_path):
+    old = tmp_path / "old"
+    (old / "scenes").mkdir(parents=True)
+    (old / "plan.json").write_text(json.dumps({**asdict(PLAN), "format": 3}))
+    for k, i in ds.jobs(PLAN):  # the records as a format-3 build left them: Good grades not yet confirmed
+        (old / "scenes" / f"{ds.scene_name(k, i)}.json.gz").write_bytes(ds.encode(ds._label_provisional(PLAN, k, i)))
+    result = ds.build(PLAN, old, workers=1, progress=False)
+    assert result["written"] == 2
+    assert files(old / "scenes") == files(reference / "scenes")

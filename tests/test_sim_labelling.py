@@ -131,3 +131,21 @@ def test_near_misses_sit_just_outside_the_object(scene):
         assert ids[int(round(y)), int(round(x))] == 0  # centred off the object …
         gap = np.min(np.linalg.norm(pix - [x, y], axis=1)) / ppm
         assert 0.005 < gap < 0.045, gap  # … but within a few centimetres of it
+
+
+def test_confirmation_continues_the_perturbation_stream_and_decides_good(scene):
+    world, bodies, camera, ideal, ids = scene
+    labeller = lab.Labeller(world, bodies, camera, ideal)
+    cand = {"rect": rect_across(scene, False, WIDTH + 0.02)}
+    t = lab.TrialConfig()
+    ten = labeller.label(cand, seed=3, index=2, tries=t.max_tries + t.confirm_tries)  # one uninterrupted stream
+    provisional = {**labeller.label(cand, seed=3, index=2, tries=t.max_tries), "grade": 1}
+    assert lab.needs_confirmation(provisional)
+    confirmed = labeller.confirm(provisional, seed=3, index=2)
+    assert confirmed["outcomes"] == ten["outcomes"] and confirmed["reasons"] == ten["reasons"]
+    assert confirmed["grade"] == (1 if all(ten["outcomes"][t.max_tries:]) else 0)
+    assert confirmed["rate"] == ten["rate"]
+    assert provisional["outcomes"] == ten["outcomes"][: t.max_tries]  # the input is not modified
+    # Very Good, Bad and already confirmed candidates are left alone
+    for c in ({**provisional, "grade": 2}, {**provisional, "grade": 0}, confirmed):
+        assert not lab.needs_confirmation(c) and labeller.confirm(c, seed=3, index=2) is c

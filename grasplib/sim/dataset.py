@@ -35,7 +35,8 @@ from .. import paths
 
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
-FORMAT = 3  # 2: negatives rest on max_tries failures; 3: near-miss candidates
+FORMAT = 4  # 2: negatives rest on max_tries failures; 3: near-miss candidates; 4: Good grades confirmed
+UPGRADABLE = {3: "confirm"}  # older record formats the build brings up to date without relabelling
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class BuildPlan:
     Rounds after the first sample only what is missing (antipodal pairs for positives, random for negatives)."""
 
     seed: int = 3
-    single: int = 400
+    single: int = 460
     clutter: int = 85
     antipodal: int = 8
     random: int = 4
@@ -62,8 +63,11 @@ class BuildPlan:
     format: int = FORMAT
 
     def compatible(self, other: BuildPlan) -> bool:
-        """Two plans produce the same files for the scenes they share (sizes may differ)."""
-        return replace(self, single=0, clutter=0) == replace(other, single=0, clutter=0)
+        """Two plans produce the same files for the scenes they share (sizes may differ; a plan of an
+        :data:`UPGRADABLE` format is compatible with the current one, its records are upgraded in place)."""
+        a, b = (replace(x, single=0, clutter=0, format=FORMAT if x.format in UPGRADABLE else x.format)
+                for x in (self, other))
+        return a == b
 
 
 def _scene_seed(seed: int, kind: str, index: int, attempt: int) -> int:
@@ -89,7 +93,47 @@ def scene_objects(plan: BuildPlan, kind: str, index: int, catalogue) -> list[str
 
 
 def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
-    """Sample, settle, render and label one scene; returns its JSON-able record (deterministic in the plan)."""
+    """Sample, settle, render and label one scene, then confirm its Good grades (:func:`confirm_scene`); returns
+    its JSON-able record (deterministic in the plan)."""
+    return confirm_scene(_label_provisional(plan, kind, index))
+
+
+def _quota(candidates: list[dict], plan: BuildPlan, max_tries: int) -> tuple[int, int, bool]:
+    pos = sum(c["grade"] >= 1 for c in candidates)
+    neg = sum(c["rate"] == 0 and len(c["outcomes"]) >= max_tries for c in candidates)
+    return pos, neg, bool(pos >= plan.min_positives and neg >= plan.min_negatives)
+
+
+def confirm_scene(record: dict, plan: BuildPlan | None = None) -> dict:
+    """Confirm every provisional Good of a scene record (:meth:`grasplib.sim.labelling.Labeller.confirm`) in a
+    freshly rendered world, so that a fresh build and the upgrade of a format-3 record take the same path and give
+    the same bytes; recounts positives, negatives and the quota. Returns the record at :data:`FORMAT`."""
+    from . import labelling as lab
+    from . import objects as objs
+    from . import scene as sc
+
+    plan = plan or BuildPlan()
+    out = dict(record, candidates=list(record["candidates"]))
+    todo = [i for i, c in enumerate(out["candidates"]) if lab.needs_confirmation(c)]
+    spec = sc.SceneSpec.from_dict(record["scene"])
+    confirmed = 0
+    if todo:
+        frame, world, bodies = sc.render_frame(spec, objs.load_catalogue())
+        try:
+            labeller = lab.Labeller(world, bodies, frame.meta["camera"], frame.meta["ideal_depth"])
+            for i in todo:
+                out["candidates"][i] = labeller.confirm(out["candidates"][i], spec.noise_seed, i)
+            confirmed = labeller.trials_run
+        finally:
+            world.close()
+    pos, neg, ok = _quota(out["candidates"], plan, lab.TrialConfig().max_tries)
+    out.update(format=FORMAT, trials=record["trials"] + confirmed, positives=pos, negatives=neg, meets_quota=ok,
+               confirmation_trials=confirmed, config=lab.config_dict())
+    return out
+
+
+def _label_provisional(plan: BuildPlan, kind: str, index: int) -> dict:
+    """The first labelling pass of :func:`label_scene`: Good grades still provisional."""
     from . import labelling as lab
     from . import objects as objs
     from . import scene as sc
@@ -139,15 +183,13 @@ def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
         visible = [int((frame.object_ids == i + 1).sum()) for i in range(len(bodies))]
     finally:
         world.close()
-    pos = sum(c["grade"] >= 1 for c in candidates)
-    neg = sum(c["rate"] == 0 and len(c["outcomes"]) >= labeller.trial.max_tries for c in candidates)
-    return {"format": FORMAT, "name": name, "kind": kind, "index": index,
+    pos, neg, ok = _quota(candidates, plan, labeller.trial.max_tries)
+    return {"format": 3, "name": name, "kind": kind, "index": index,
             "split": sorted({specs[i].split for i in ids})[0],
             "objects": [{"id": i, "name": specs[i].name, "category": specs[i].category, "pixels": v}
                         for i, v in zip([o["id"] for o in spec.objects], visible, strict=True)],
             "scene": spec.to_dict(), "candidates": candidates, "rounds": rounds,
-            "trials": labeller.trials_run, "positives": pos, "negatives": neg,
-            "meets_quota": bool(pos >= plan.min_positives and neg >= plan.min_negatives),
+            "trials": labeller.trials_run, "positives": pos, "negatives": neg, "meets_quota": ok,
             "config": lab.config_dict()}
 
 
@@ -164,9 +206,12 @@ def decode(path: Path) -> dict:
         raise ValueError(f"{paths.relative(path)}: not a readable scene file ({e})") from e
 
 
-def _task(plan_dict: dict, kind: str, index: int) -> tuple[str, bytes]:
+def _task(plan_dict: dict, kind: str, index: int, previous: dict | None = None) -> tuple[str, bytes]:
+    """One scene's file bytes: labelled from scratch, or ``previous`` (a record of an :data:`UPGRADABLE` format)
+    brought up to date."""
     plan = BuildPlan(**plan_dict)
-    return scene_name(kind, index), encode(label_scene(plan, kind, index))
+    record = label_scene(plan, kind, index) if previous is None else confirm_scene(previous, plan)
+    return scene_name(kind, index), encode(record)
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
@@ -203,7 +248,18 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
     _atomic_write(plan_file, (json.dumps(asdict(plan), sort_keys=True, indent=1) + "\n").encode())
     for stale in sorted((out / "scenes").glob(".*.tmp")):  # a killed build's unfinished write
         stale.unlink()
-    todo = [(k, i) for k, i in jobs(plan) if not (out / "scenes" / f"{scene_name(k, i)}.json.gz").is_file()]
+    todo = []  # (kind, index, previous record to upgrade or None)
+    for k, i in jobs(plan):
+        f = out / "scenes" / f"{scene_name(k, i)}.json.gz"
+        if not f.is_file():
+            todo.append((k, i, None))
+            continue
+        fmt = decode(f).get("format")
+        if fmt in UPGRADABLE:
+            todo.append((k, i, decode(f)))
+        elif fmt != FORMAT:
+            raise UserError(f"{paths.relative(f)} is of record format {fmt}, which this build ({FORMAT}) cannot "
+                            "upgrade: build into another --out")
     done = len(jobs(plan)) - len(todo)
     bar = tqdm(total=len(jobs(plan)), initial=done, disable=not progress, unit="scene", desc="labelling")
     pd = asdict(plan)
@@ -214,22 +270,22 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
             from distributed import as_completed as dask_completed
 
             with Client(scheduler) as client:
-                futures = [client.submit(_task, pd, k, i, pure=False, key=f"grasplib-{scene_name(k, i)}-{plan.seed}")
-                           for k, i in todo]
+                futures = [client.submit(_task, pd, k, i, prev, pure=False,
+                                         key=f"grasplib-{scene_name(k, i)}-{plan.seed}") for k, i, prev in todo]
                 for fut in dask_completed(futures):
                     name, data = fut.result()
                     _atomic_write(out / "scenes" / f"{name}.json.gz", data)
                     written += 1
                     bar.update()
         elif workers <= 1:
-            for k, i in todo:
-                name, data = _task(pd, k, i)
+            for k, i, prev in todo:
+                name, data = _task(pd, k, i, prev)
                 _atomic_write(out / "scenes" / f"{name}.json.gz", data)
                 written += 1
                 bar.update()
         else:
             with ProcessPoolExecutor(max_workers=workers) as ex:
-                futures = [ex.submit(_task, pd, k, i) for k, i in todo]
+                futures = [ex.submit(_task, pd, k, i, prev) for k, i, prev in todo]
                 for fut in as_completed(futures):
                     name, data = fut.result()
                     _atomic_write(out / "scenes" / f"{name}.json.gz", data)

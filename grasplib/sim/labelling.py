@@ -11,7 +11,10 @@ the approach, move in, close with a bounded force, lift ``lift`` straight up, sh
 is still between the fingers above the table. Each candidate is tried under fresh small perturbations of its pose
 (:class:`TrialConfig`), stopping once its grade is decided (see :func:`decided`), and the success rate gives
 Le 2010's grade: ``2`` Very Good (all ``max_tries`` succeed), ``1`` Good (at least ``good_successes``), ``0`` Bad;
-a candidate that failed all ``max_tries`` tries is a Cornell *negative*.
+a candidate that failed all ``max_tries`` tries is a Cornell *negative*. A Good grade from ``max_tries`` tries is
+provisional: :meth:`Labeller.confirm` tries it ``confirm_tries`` more times and keeps it Good only if every one
+succeeds. Without that, candidates picked for 4 successes in 5 are, on re-execution, luckier than they are (the
+winner's curse): they succeeded in 78% of fresh trials (60 images), against 92% for Very Good ones.
 
 Objects are reset between trials with ``saveState`` / ``restoreState``; the world is never rebuilt per trial.
 Everything is deterministic for a seed: each candidate's perturbations come from its own generator
@@ -63,7 +66,8 @@ class TrialConfig:
     above the table); ``shake_amplitude`` / ``shake_angle`` / ``shake_frequency`` the shake; ``held_height`` how
     far an object must have risen to count as held. Perturbations per try: ``sigma_position`` in the plane normal
     to the approach, ``sigma_depth`` along it, ``sigma_angle`` about it. Grades: ``max_tries`` tries at most, Very
-    Good if all succeed, Good if at least ``good_successes`` succeed, Bad otherwise."""
+    Good if all succeed, Good if at least ``good_successes`` succeed, Bad otherwise; a Good is confirmed by
+    ``confirm_tries`` more tries that must all succeed (:meth:`Labeller.confirm`)."""
 
     pregrasp: float = 0.10
     approach_time: float = 0.3
@@ -84,6 +88,7 @@ class TrialConfig:
     sigma_angle: float = 5.0
     max_tries: int = 5
     good_successes: int = 4
+    confirm_tries: int = 5
 
 
 @dataclass(frozen=True)
@@ -111,6 +116,11 @@ def grade(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> in
     if successes >= config.good_successes:
         return 1
     return 0
+
+
+def needs_confirmation(candidate: dict, config: TrialConfig = TrialConfig()) -> bool:
+    """A provisional Good: graded 1 on exactly ``max_tries`` tries (not yet confirmed)."""
+    return candidate.get("grade") == 1 and len(candidate["outcomes"]) == config.max_tries
 
 
 def decided(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> bool:
@@ -482,6 +492,33 @@ class Labeller:
         rate = sum(outcomes) / len(outcomes)
         out.update(outcomes=outcomes, reasons=reasons, held=held, rate=round(rate, 4),
                    grade=grade(sum(outcomes), len(outcomes), self.trial) if tries is None else None)
+        return out
+
+    def confirm(self, candidate: dict, seed: int, index: int) -> dict:
+        """Confirm a provisional Good (:func:`needs_confirmation`): ``confirm_tries`` more tries, continuing the
+        candidate's own perturbation stream ``default_rng([seed, index])`` past the tries it already had; it stays
+        Good (1) only if all of them succeed, else it becomes Bad (0) — never a negative, since it succeeded. Other
+        candidates are returned unchanged. Outcomes, reasons, held and rate then cover every try."""
+        if not needs_confirmation(candidate, self.trial):
+            return candidate
+        rng = np.random.default_rng([int(seed), int(index)])
+        base = grasp_from_rectangle(np.array(candidate["rect"]), self.ideal_depth, self.camera, self.trial,
+                                    self.world.config.table_top)
+        for _ in candidate["outcomes"]:  # the perturbations the first tries used
+            perturb(base, rng, self.trial)
+        out = dict(candidate, outcomes=list(candidate["outcomes"]), reasons=list(candidate["reasons"]),
+                   held=list(candidate["held"]))
+        for _ in range(self.trial.confirm_tries):
+            g = perturb(base, rng, self.trial)
+            self.world.client.restoreState(self.state)
+            ok, why, h = run_trial(self.world, self.gripper, self.bodies, g, self.trial)
+            self.trials_run += 1
+            out["outcomes"].append(int(ok))
+            out["reasons"].append(REASONS.index(why))
+            out["held"].append(h + 1)
+        self.world.client.restoreState(self.state)
+        confirmed = all(out["outcomes"][len(candidate["outcomes"]):])
+        out.update(rate=round(sum(out["outcomes"]) / len(out["outcomes"]), 4), grade=1 if confirmed else 0)
         return out
 
 
