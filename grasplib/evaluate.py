@@ -338,6 +338,37 @@ def summarise(result: dict, key: str = "object_name") -> dict:
             "images": len(rows)}
 
 
+def table_text(summaries: dict[str, dict], group_label: str = "category") -> str:
+    """Per-group accuracies of several :func:`summarise` results side by side (one column block per label: images,
+    point, rectangle and Cornell metric in %), then the mean over groups and over images; "–" where a label has no
+    image of a group. The layout of the notebooks' Table I."""
+    labels = list(summaries)
+    groups = sorted(set().union(*(s["groups"] for s in summaries.values())))
+    width = max([len(group_label), 18] + [len(g) for g in groups])
+
+    def cell(g):
+        if g is None:
+            return "|  –     –     –     –  "
+        return f"| {g['images']:<3d}{100 * g['point']:5.1f} {100 * g['rectangle']:5.1f} {100 * g['cornell']:5.1f} "
+
+    sub = f"{'':<{width}}" + "| n   point rect  corn " * len(labels)
+    lines = [f"{group_label:<{width}}" + "".join(f"| {lab:^21} " for lab in labels), sub, "-" * len(sub)]
+    for name in groups:
+        lines.append(f"{name:<{width}}" + "".join(cell(summaries[lab]["groups"].get(name)) for lab in labels))
+    lines.append("-" * len(sub))
+    for text, key in (("mean of " + ("categories" if group_label == "category" else "groups"), "mean_over_groups"),
+                      ("over images", "over_images")):
+        row = f"{text:<{width}}"
+        for lab in labels:
+            s = summaries[lab]
+            n = s["images"] if key == "over_images" else len(s["groups"])
+            a = s[key]
+            row += (f"| {n:<3d}{100 * a['point']:5.1f} {100 * a['rectangle']:5.1f} {100 * a['cornell']:5.1f} "
+                    if a["point"] is not None else cell(None))
+        lines.append(row)
+    return "\n".join(lines)
+
+
 def _emit(result: dict, out: str | None) -> None:
     text = json.dumps(result, sort_keys=True, default=_json_default)
     if out:
