@@ -346,26 +346,21 @@ def table_text(summaries: dict[str, dict], group_label: str = "category") -> str
     groups = sorted(set().union(*(s["groups"] for s in summaries.values())))
     width = max([len(group_label), 18] + [len(g) for g in groups])
 
-    def cell(g):
-        if g is None:
+    def cell(n: int, acc: dict | None) -> str:
+        if acc is None or acc["point"] is None:
             return "|  –     –     –     –  "
-        return f"| {g['images']:<3d}{100 * g['point']:5.1f} {100 * g['rectangle']:5.1f} {100 * g['cornell']:5.1f} "
+        return f"| {n:<3d}{100 * acc['point']:5.1f} {100 * acc['rectangle']:5.1f} {100 * acc['cornell']:5.1f} "
 
     sub = f"{'':<{width}}" + "| n   point rect  corn " * len(labels)
     lines = [f"{group_label:<{width}}" + "".join(f"| {lab:^21} " for lab in labels), sub, "-" * len(sub)]
     for name in groups:
-        lines.append(f"{name:<{width}}" + "".join(cell(summaries[lab]["groups"].get(name)) for lab in labels))
+        found = [summaries[lab]["groups"].get(name) for lab in labels]
+        lines.append(f"{name:<{width}}" + "".join(cell(g["images"] if g else 0, g) for g in found))
     lines.append("-" * len(sub))
-    for text, key in (("mean of " + ("categories" if group_label == "category" else "groups"), "mean_over_groups"),
-                      ("over images", "over_images")):
-        row = f"{text:<{width}}"
-        for lab in labels:
-            s = summaries[lab]
-            n = s["images"] if key == "over_images" else len(s["groups"])
-            a = s[key]
-            row += (f"| {n:<3d}{100 * a['point']:5.1f} {100 * a['rectangle']:5.1f} {100 * a['cornell']:5.1f} "
-                    if a["point"] is not None else cell(None))
-        lines.append(row)
+    mean_label = "mean of " + ("categories" if group_label == "category" else "groups")
+    for text, key in ((mean_label, "mean_over_groups"), ("over images", "over_images")):
+        lines.append(f"{text:<{width}}" + "".join(
+            cell(s["images"] if key == "over_images" else len(s["groups"]), s[key]) for s in summaries.values()))
     return "\n".join(lines)
 
 

@@ -1,7 +1,8 @@
 """``python -m grasplib dataset …``: build, export and check the physics-labelled simulated dataset (issue #3).
 
 ``build`` samples and settles scenes, renders them, samples candidate rectangles and labels every one by gripper
-trials (:mod:`grasplib.sim.labelling`), writing one gzipped JSON file per scene under ``OUT/scenes/`` — the scene
+trials (:mod:`grasplib.sim.labelling`), confirms every provisional Good grade with more tries
+(:func:`confirm_scene`), and writes one gzipped JSON file per scene under ``OUT/scenes/`` — the scene
 definition (settled poses, camera, lighting, background) and every candidate with its trial outcomes and grade.
 That is the compact, expensive part, committed under ``data/sim/``. A build is resumable: each scene file is
 written atomically when its scene is done, and a restarted build skips the files that exist, so a killed build
@@ -36,7 +37,7 @@ from .. import paths
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
 FORMAT = 4  # 2: negatives rest on max_tries failures; 3: near-miss candidates; 4: Good grades confirmed
-UPGRADABLE = {3: "confirm"}  # older record formats the build brings up to date without relabelling
+UPGRADABLE = {3}  # older record formats the build brings up to date (by confirming their Goods), not relabels
 
 
 @dataclass(frozen=True)
@@ -254,9 +255,10 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
         if not f.is_file():
             todo.append((k, i, None))
             continue
-        fmt = decode(f).get("format")
+        record = decode(f)
+        fmt = record.get("format")
         if fmt in UPGRADABLE:
-            todo.append((k, i, decode(f)))
+            todo.append((k, i, record))
         elif fmt != FORMAT:
             raise UserError(f"{paths.relative(f)} is of record format {fmt}, which this build ({FORMAT}) cannot "
                             "upgrade: build into another --out")
