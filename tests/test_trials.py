@@ -170,3 +170,23 @@ def test_a_labelled_dataset_scene_runs_with_its_physics_labels():
         np.testing.assert_allclose(scene.camera.T_world_cam, np.array(record["scene"]["camera"]["T_world_cam"]))
     finally:
         scene.close()
+
+
+@pytest.mark.parametrize("open_to", ["rectangle", "max"])
+def test_the_fingers_open_to_the_rectangle_width_before_the_approach(open_to):
+    setup = replace(FAST, trial=replace(FAST.trial, open_to=open_to))
+    seen = []
+
+    def observer(scene, stage, t):
+        if stage == "approach":
+            seen.append(scene.robot.finger_opening())
+
+    o = T.run_trial(T.SceneSpec((T.primitive("marker"),), seed=5), "oracle", setup, observer=observer)
+    assert seen and o.width < 0.06  # a marker's label asks for much less than the gripper's 8 cm
+    expected = o.width if open_to == "rectangle" else FAST.robot.max_opening
+    assert abs(np.median(seen) - expected) < 0.004, (np.median(seen), expected)
+
+
+def test_an_unknown_opening_rule_is_refused():
+    with pytest.raises(ValueError, match="open_to"):
+        T.TrialConfig(open_to="half")

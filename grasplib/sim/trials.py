@@ -83,7 +83,13 @@ class TrialConfig:
     held means the object is above its start by at least this fraction of ``lift``; ``check_every`` steps
     between hold checks; ``blowup_speed`` m/s; ``settle_time`` s before imaging; ``move_timeout`` s extra for a
     motion to converge; ``ik_method`` ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
-    the believed camera pose (Jiang: 3 mm; 0 = perfect calibration).
+    the believed camera pose (Jiang: 3 mm; 0 = perfect calibration); ``open_to`` ``"max"`` — the fingers open
+    fully before the approach, whatever the rectangle — or ``"rectangle"``, to the rectangle's opening width plus
+    ``opening_margin`` (Jiang §III reads the rectangle's width as the gripper's opening, and the dataset's box
+    gripper was labelled so). Fully open is the default because it is measured better with the Panda: on the 170
+    novel-object trials, opening to the rectangle raised the collisions on approach from 52 to 68 for the
+    sim-trained Jiang model (hold 61.8% → 54.1%) and from 60 to 69 for centroid-axis (52.3% → 47.6%),
+    probably because the Panda's pads need more room than the box gripper's fingers.
     """
 
     pregrasp: float = 0.10
@@ -104,6 +110,12 @@ class TrialConfig:
     move_timeout: float = 1.5
     ik_method: str = "jacobian"
     calibration_error: float = 0.0
+    open_to: str = "max"
+    opening_margin: float = 0.0
+
+    def __post_init__(self):
+        if self.open_to not in ("rectangle", "max"):
+            raise ValueError(f"open_to must be 'rectangle' or 'max', got {self.open_to!r}")
 
 
 @dataclass(frozen=True)
@@ -673,7 +685,9 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         qs = qs_rev[::-1]
         # 1. to the pregrasp, gripper open
         run.stage = "pregrasp"
-        scene.robot.command_gripper(scene.robot.config.max_opening)
+        max_open = scene.robot.config.max_opening
+        scene.robot.command_gripper(max_open if config.open_to == "max" else
+                                    min(width + config.opening_margin, max_open))
         res = run.move(qs[0], watch=run.bodies)
         # 2. straight approach along the approach vector
         if not res:
@@ -941,6 +955,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ik", default="jacobian", choices=["jacobian", "builtin"], help="IK solver")
     parser.add_argument("--calibration-error", type=float, default=0.0, help="camera calibration error (m)")
     parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
+    parser.add_argument("--open", dest="open_to", default="max", choices=["max", "rectangle"],
+                        help="open the fingers fully (default) or to the rectangle's width before the approach")
     parser.add_argument("--rows", action="store_true", help="also print every trial's outcome")
     parser.add_argument("--labelled-only", action="store_true",
                         help="with --objects test: only the labelled dataset scenes (no unlabelled top-up)")
@@ -979,7 +995,7 @@ def run(args: argparse.Namespace) -> int:
                         "(made by `python -m grasplib evaluate --save-model FILE`)")
     args.detector = detector
     setup = Setup(trial=replace(TrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
-                                hold=args.hold))
+                                hold=args.hold, open_to=args.open_to))
     objects: tuple[Primitive, ...] = ()
     if args.objects == "test":
         if args.method == "oracle" and not args.labelled_only:
@@ -997,7 +1013,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--objects {args.objects!r}: {e.args[0]}") from None
     report: dict = {"method": args.method, "model": paths.relative(args.model) if args.model else None,
                     "objects": args.objects, "seed": args.seed, "ik": args.ik,
-                    "calibration_error": args.calibration_error, "hold_s": args.hold,
+                    "calibration_error": args.calibration_error, "hold_s": args.hold, "open_to": args.open_to,
                     "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
                                 + ("novel objects: dataset test scenes with physics labels, then unlabelled drops"
                                    if args.objects == "test"
