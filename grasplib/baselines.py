@@ -33,10 +33,13 @@ JAW_RATIO = 0.4
 MIN_JAW_PX = 10.0
 
 
+def _has_background_depth(frame: Frame) -> bool:
+    return frame.background is not None and frame.background.depth is not None and frame.depth is not None
+
+
 def has_object_mask(frame: Frame) -> bool:
     """Whether :func:`object_mask` can segment ``frame`` (a background depth frame and depth, or object ids)."""
-    bg = frame.background
-    return (bg is not None and bg.depth is not None and frame.depth is not None) or frame.object_ids is not None
+    return _has_background_depth(frame) or frame.object_ids is not None
 
 
 def object_mask(frame: Frame, threshold: float = 0.006, min_pixels: int = 30) -> np.ndarray:
@@ -49,7 +52,7 @@ def object_mask(frame: Frame, threshold: float = 0.006, min_pixels: int = 30) ->
     if not has_object_mask(frame):
         raise ValueError(f"frame {frame.name!r} has neither a background depth frame nor object ids: "
                          "no object mask can be computed")
-    if frame.background is not None and frame.background.depth is not None and frame.depth is not None:
+    if _has_background_depth(frame):
         bg, d = frame.background.depth, frame.depth
         with np.errstate(invalid="ignore"):
             mask = np.isfinite(bg) & np.isfinite(d) & (bg - d > threshold)

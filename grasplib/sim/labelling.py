@@ -476,23 +476,27 @@ class Labeller:
         except cam.DepthMissingError:
             out.update(outcomes=[], reasons=[REASONS.index("no_depth")], held=[], rate=0.0, grade=0)
             return out
-        outcomes, reasons, held = [], [], []
+        out.update(outcomes=[], reasons=[], held=[])
         limit = self.trial.max_tries if tries is None else tries
-        while len(outcomes) < limit:
-            g = perturb(base, rng, self.trial)
-            self.world.client.restoreState(self.state)
-            ok, why, h = run_trial(self.world, self.gripper, self.bodies, g, self.trial)
-            self.trials_run += 1
-            outcomes.append(int(ok))
-            reasons.append(REASONS.index(why))
-            held.append(h + 1)
-            if tries is None and decided(sum(outcomes), len(outcomes), self.trial):
+        while len(out["outcomes"]) < limit:
+            self._try(base, rng, out)
+            if tries is None and decided(sum(out["outcomes"]), len(out["outcomes"]), self.trial):
                 break
         self.world.client.restoreState(self.state)
-        rate = sum(outcomes) / len(outcomes)
-        out.update(outcomes=outcomes, reasons=reasons, held=held, rate=round(rate, 4),
+        outcomes = out["outcomes"]
+        out.update(rate=round(sum(outcomes) / len(outcomes), 4),
                    grade=grade(sum(outcomes), len(outcomes), self.trial) if tries is None else None)
         return out
+
+    def _try(self, base: Grasp, rng: np.random.Generator, out: dict) -> None:
+        """One perturbed try of ``base`` from the saved world state, appended to ``out``'s outcome lists."""
+        g = perturb(base, rng, self.trial)
+        self.world.client.restoreState(self.state)
+        ok, why, h = run_trial(self.world, self.gripper, self.bodies, g, self.trial)
+        self.trials_run += 1
+        out["outcomes"].append(int(ok))
+        out["reasons"].append(REASONS.index(why))
+        out["held"].append(h + 1)
 
     def confirm(self, candidate: dict, seed: int, index: int) -> dict:
         """Confirm a provisional Good (:func:`needs_confirmation`): ``confirm_tries`` more tries, continuing the
@@ -509,13 +513,7 @@ class Labeller:
         out = dict(candidate, outcomes=list(candidate["outcomes"]), reasons=list(candidate["reasons"]),
                    held=list(candidate["held"]))
         for _ in range(self.trial.confirm_tries):
-            g = perturb(base, rng, self.trial)
-            self.world.client.restoreState(self.state)
-            ok, why, h = run_trial(self.world, self.gripper, self.bodies, g, self.trial)
-            self.trials_run += 1
-            out["outcomes"].append(int(ok))
-            out["reasons"].append(REASONS.index(why))
-            out["held"].append(h + 1)
+            self._try(base, rng, out)
         self.world.client.restoreState(self.state)
         confirmed = all(out["outcomes"][len(candidate["outcomes"]):])
         out.update(rate=round(sum(out["outcomes"]) / len(out["outcomes"]), 4), grade=1 if confirmed else 0)

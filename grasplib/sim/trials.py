@@ -84,8 +84,8 @@ class TrialConfig:
     between hold checks; ``blowup_speed`` m/s; ``settle_time`` s before imaging; ``move_timeout`` s extra for a
     motion to converge; ``ik_method`` ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
     the believed camera pose (Jiang: 3 mm; 0 = perfect calibration); ``open_to`` ``"max"`` — the fingers open
-    fully before the approach, whatever the rectangle — or ``"rectangle"``, to the rectangle's opening width plus
-    ``opening_margin`` (Jiang §III reads the rectangle's width as the gripper's opening, and the dataset's box
+    fully before the approach, whatever the rectangle — or ``"rectangle"``, to the rectangle's opening width
+    (Jiang §III reads the rectangle's width as the gripper's opening, and the dataset's box
     gripper was labelled so). Fully open is the default because it is measured better with the Panda: on the 170
     novel-object trials, opening to the rectangle raised the collisions on approach from 52 to 68 for the
     sim-trained Jiang model (hold 61.8% → 54.1%) and from 60 to 69 for centroid-axis (52.3% → 47.6%),
@@ -111,7 +111,6 @@ class TrialConfig:
     ik_method: str = "jacobian"
     calibration_error: float = 0.0
     open_to: str = "max"
-    opening_margin: float = 0.0
 
     def __post_init__(self):
         if self.open_to not in ("rectangle", "max"):
@@ -501,10 +500,7 @@ class Scene:
         rng = np.random.default_rng(spec.seed)
         world = create_world(setup.world)
         camera = EyeToHandCamera.from_config(setup.camera)
-        if setup.trial.calibration_error > 0:
-            # its own generator: the scene (placement, sensor noise) is the same with and without the error
-            camera = camera.with_calibration_error(np.random.default_rng([spec.seed, 7]),
-                                                   setup.trial.calibration_error)
+        camera = _believed(camera, spec.seed, setup.trial)
         if isinstance(spec, DatasetScene):
             return cls._from_dataset(spec, setup, rng)
         if isinstance(spec, CatalogueScene):
@@ -556,10 +552,7 @@ class Scene:
         rc = sspec.camera_obj
         cam_cfg = replace(setup.camera, K=rc.K, near=rc.near, far=rc.far)
         camera = EyeToHandCamera(config=cam_cfg, T_world_cam=rc.T_world_cam, T_world_cam_believed=rc.T_world_cam)
-        if setup.trial.calibration_error > 0:
-            # its own generator: the scene (placement, sensor noise) is the same with and without the error
-            camera = camera.with_calibration_error(np.random.default_rng([spec.seed, 7]),
-                                                   setup.trial.calibration_error)
+        camera = _believed(camera, spec.seed, setup.trial)
         scene = cls(world, load_panda(c, setup.robot), camera, setup, spec.seed, sspec.lighting_obj)
         by_id = objs.by_id(catalogue)
         for o, body in zip(sspec.objects, bodies, strict=True):
@@ -610,6 +603,14 @@ class Scene:
 
     def close(self) -> None:
         self.world.close()
+
+
+def _believed(camera: EyeToHandCamera, seed: int, config: TrialConfig) -> EyeToHandCamera:
+    """The camera with the believed pose off by ``config.calibration_error`` (none when it is 0). Its own generator
+    ``[seed, 7]``, so that the scene (placement, sensor noise) is the same with and without the error."""
+    if config.calibration_error <= 0:
+        return camera
+    return camera.with_calibration_error(np.random.default_rng([seed, 7]), config.calibration_error)
 
 
 def grasp_pose_world(frame: Frame, params: np.ndarray, camera: EyeToHandCamera,
@@ -686,8 +687,7 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         # 1. to the pregrasp, gripper open
         run.stage = "pregrasp"
         max_open = scene.robot.config.max_opening
-        scene.robot.command_gripper(max_open if config.open_to == "max" else
-                                    min(width + config.opening_margin, max_open))
+        scene.robot.command_gripper(max_open if config.open_to == "max" else min(width, max_open))
         res = run.move(qs[0], watch=run.bodies)
         # 2. straight approach along the approach vector
         if not res:
