@@ -24,12 +24,16 @@ Protocol choices (each stated in the model file's metadata):
   Cornell metric against every positive of the image.
 * **Hard-example mining (first step).** The trained first step is run on each training image; of its top ``T``
   rectangles ``mined_per_image`` are sampled: those passing both metrics join the training set with grade 1,
-  those failing both with grade 0 (the rest are ambiguous and not used); the model is refit. ``mining_rounds``
+  those failing Jiang's rectangle metric with grade 0 (the rest, passing the rectangle metric but not the Cornell
+  metric, are ambiguous and not used); the model is refit. Mining by Jiang's metric, rather than dropping
+  candidates that fail only it, teaches the first step that rectangles with jaws too long for the labels are
+  wrong (on a development split of the simulated training objects, object-wise 3-fold, two-step RGB-D: top-1
+  rectangle metric 59.4 % → 64.9 %, better in every fold, Cornell metric 69.0 % → 69.9 %). ``mining_rounds``
   (default 2) rounds. Without it the model separates the labels from random rectangles well but the search,
   which maximises over all rectangles, finds high-scoring false ones (on a 35/14-image trial split of folder 01,
   one-step RGB went from 7 % to 43 % by the rectangle metric).
 * **Second step training.** One more mining pass with the final first step gives the candidates the second step
-  will see: those passing both metrics get grade 1, failing both grade 0; the labelled positives get grade 2 and
+  will see: those passing both metrics get grade 1, failing the rectangle metric grade 0; the labelled positives get grade 2 and
   the labelled and sampled negatives grade 0.
 * **Labels at angles between the 15° steps** are featurised at the nearest of the 12 orientations (≤ 7.5° off).
 * Features are divided by their standard deviation on the training rectangles before SVM-rank (an exact rescaling
@@ -365,7 +369,7 @@ class Jiang2011:
 
     def _mine(self, frames, preps, rng, advanced: bool):
         """Run the current first step on each training frame and sample ``mined_per_image`` of its top ``T``:
-        grade 1 if the rectangle passes both metrics, 0 if it fails both, dropped otherwise."""
+        grade 1 if the rectangle passes both metrics, 0 if it fails the rectangle metric, dropped otherwise."""
         cfg = self.config
         X1, X2, Ys, Gs = [], [], [], []
         counts = {"correct": 0, "incorrect": 0, "ambiguous": 0}
@@ -382,7 +386,7 @@ class Jiang2011:
                 if _both_pass(cnr, f.positives):
                     grade[i] = 1.0
                     counts["correct"] += 1
-                elif _both_fail(cnr, f.positives):
+                elif not metrics.rectangle_metric(cnr, f.positives):
                     grade[i] = 0.0
                     counts["incorrect"] += 1
                 else:
