@@ -33,8 +33,8 @@ Protocol choices (each stated in the model file's metadata):
   which maximises over all rectangles, finds high-scoring false ones (on a 35/14-image trial split of folder 01,
   one-step RGB went from 7 % to 43 % by the rectangle metric).
 * **Second step training.** One more mining pass with the final first step gives the candidates the second step
-  will see: those passing both metrics get grade 1, failing the rectangle metric grade 0; the labelled positives get grade 2 and
-  the labelled and sampled negatives grade 0.
+  will see: those passing both metrics get grade 1, failing the rectangle metric grade 0; the labelled positives
+  get grade 2 and the labelled and sampled negatives grade 0.
 * **Labels at angles between the 15° steps** are featurised at the nearest of the 12 orientations (≤ 7.5° off).
 * Features are divided by their standard deviation on the training rectangles before SVM-rank (an exact rescaling
   of the per-pixel scores); ``C`` is chosen by grouped 3-fold cross-validation over the training images.
