@@ -8,7 +8,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: figures test lint bench dataset clean-venv
+.PHONY: figures test lint bench dataset trials clean-venv
 
 $(STAMP): environment.txt pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,6 +30,9 @@ bench: $(STAMP)
 
 dataset: $(STAMP)
 	$(PY) -m grasplib dataset build
+
+trials: $(STAMP)
+	$(PY) -m grasplib experiments --jobs 2
 
 clean-venv:
 	rm -rf $(VENV)

@@ -32,8 +32,13 @@ def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
     spec = T.SceneSpec((T.primitive("wide box"),), seed=5)
     o = T.run_trial(spec, "centroid-axis", FAST)
     assert o.width > 0.08  # the rectangle asks for more than the gripper's 8 cm
-    assert not o.reached and not o.held and o.failure == "collision_on_approach", o
+    # the depth map shows the open pads would land on the box: the robot does not move
+    assert not o.reached and not o.held and o.failure == "no_clearance" and o.sim_time == 0.0, o
+    assert "no opening clears the depth map" in o.detail
     assert o.prediction_correct is False  # no graspable label exists
+    # without the check the robot tries, and its fingers hit the box on the way down
+    blind = replace(FAST, trial=replace(FAST.trial, clearance=False))
+    assert T.run_trial(spec, "centroid-axis", blind).failure == "collision_on_approach"
     # the oracle has no positive label to offer: no detection, not a crash
     assert T.run_trial(spec, "oracle", FAST).failure == "no_detection"
 

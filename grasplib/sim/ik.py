@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet_data
 
+from ..clearance import GripperProfile
 from ._pybullet import BulletClient, p, quiet_native_stdout
 from .robot import (
     ARM_JOINTS,
@@ -31,9 +32,12 @@ from .robot import (
     PANDA_URDF,
     TCP_LINK,
     RobotConfig,
+    gripper_profile,
     matrix_to_quaternion,
     pose_matrix,
 )
+
+_PROFILES: dict[int, GripperProfile] = {}  # Kinematics.gripper_profile's cache: opening (mm) → profile
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,17 @@ class Kinematics:
 
     def close(self) -> None:
         self.client.disconnect()
+
+    def gripper_profile(self, opening: float) -> GripperProfile:
+        """The hand's leading surface at ``opening`` m, to the millimetre (:func:`grasplib.sim.robot.gripper_profile`
+        on this copy). Measured once per process and opening: it depends only on the URDF, not on the arm."""
+        key = int(round(opening * 1000))
+        if key not in _PROFILES:
+            saved = [s[0] for s in self.client.getJointStates(self.body, self.movable)]
+            _PROFILES[key] = gripper_profile(self.client, self.body, key / 1000)
+            for j, qj in zip(self.movable, saved, strict=True):
+                self.client.resetJointState(self.body, j, qj, 0.0)
+        return _PROFILES[key]
 
     def _set(self, q: np.ndarray) -> None:
         for j, qj in zip(ARM_JOINTS, q, strict=True):

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..camera import KINECT_V1, Intrinsics
+from ..clearance import GripperProfile
 from ._pybullet import BulletClient, p
 from .render import Camera, Lighting, render
 
@@ -152,6 +153,41 @@ def load_panda(client: BulletClient, config: RobotConfig = RobotConfig()) -> Pan
     robot = Panda(client=client, body=body, config=config, lower=lower, upper=upper, max_velocity=vmax)
     robot.reset()
     return robot
+
+
+def gripper_profile(client: BulletClient, body: int, opening: float, cell: float = 0.002,
+                    half_extent: tuple[float, float] = (0.05, 0.12)) -> GripperProfile:
+    """The hand's leading surface at ``opening`` m (:class:`grasplib.clearance.GripperProfile`), measured on the
+    URDF's collision geometry: the fingers are set to ``opening``, and one ray per ``cell``-sized column of the
+    TCP frame (``|x| < half_extent[0]``, ``|y| < half_extent[1]``) is cast against the approach direction; its
+    first hit is the farthest point along the approach the gripper occupies there. ``client`` must hold only
+    the robot (a :class:`grasplib.sim.ik.Kinematics` copy), or the rays would hit the scene; the arm is put at
+    rest, and only hits on the hand and the fingers count (the arm is behind the hand's shadow)."""
+    for j, qj in zip(ARM_JOINTS, RobotConfig().rest, strict=True):
+        client.resetJointState(body, j, qj, 0.0)
+    for j in FINGER_JOINTS:
+        client.resetJointState(body, j, float(np.clip(opening, 0.0, 0.08)) / 2, 0.0)
+    ls = client.getLinkState(body, TCP_LINK, computeForwardKinematics=True)
+    T = pose_matrix(ls[4], ls[5])
+    nx, ny = int(round(2 * half_extent[0] / cell)), int(round(2 * half_extent[1] / cell))
+    x0, y0 = -nx * cell / 2, -ny * cell / 2
+    xs = x0 + (np.arange(nx) + 0.5) * cell
+    ys = y0 + (np.arange(ny) + 0.5) * cell
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    front, back = 0.10, -0.25  # from ahead of the fingertips to behind the hand, in the TCP frame
+    start = np.stack([X.ravel(), Y.ravel(), np.full(X.size, front)], 1)
+    end = start.copy()
+    end[:, 2] = back
+    to_world = lambda q: q @ T[:3, :3].T + T[:3, 3]  # noqa: E731
+    hits = client.rayTestBatch(to_world(start).tolist(), to_world(end).tolist())
+    lead = np.full(X.size, -np.inf)
+    for k, h in enumerate(hits):
+        if h[0] == body and h[1] in (HAND_LINK, *FINGER_LINKS):
+            lead[k] = front + h[2] * (back - front)
+    lead = lead.reshape(nx, ny)
+    near_tip = lead >= lead.max() - 0.005
+    pad_half_width = float(np.max(np.abs(X[near_tip])) + cell / 2)
+    return GripperProfile(float(opening), cell, x0, y0, lead, pad_half_width)
 
 
 def gripper_rotation(grasp_rotation: np.ndarray) -> np.ndarray:

@@ -35,11 +35,12 @@ from collections import Counter
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 
+import cv2
 import numpy as np
 
-from .. import metrics, paths
+from .. import clearance, metrics, paths
 from .. import rectangles as rect
-from ..camera import DepthMissingError, rectangle_to_pose
+from ..camera import DepthMissingError, depth_to_points, rectangle_to_pose
 from ..detectors import create, names
 from ..frame import Frame
 from . import ik as ikmod
@@ -59,6 +60,7 @@ from .world import World, WorldConfig, create_world
 FAILURES = (
     "no_detection",  # the detector returned no rectangle
     "no_depth",  # the rectangle holds no valid depth reading: no 3-D pose
+    "no_clearance",  # none of the rectangles tried leaves the open hand room on the depth map
     "unreachable",  # the grasp or pregrasp pose lies beyond the arm's reach
     "ik_failure",  # IK did not converge on a pose within reach
     "collision_on_approach",  # the robot touched an object (the target or a neighbour) before closing
@@ -90,6 +92,17 @@ class TrialConfig:
     novel-object trials, opening to the rectangle raised the collisions on approach from 52 to 68 for the
     sim-trained Jiang model (hold 61.8% → 54.1%) and from 60 to 69 for centroid-axis (52.3% → 47.6%),
     probably because the Panda's pads need more room than the box gripper's fingers.
+
+    ``clearance`` — check each grasp against the depth map before moving (:mod:`grasplib.clearance`, on the
+    believed camera's points, :meth:`Scene.cloud`): the opening (``"max"``: from fully open down in
+    ``opening_step`` steps to the rectangle's width) and the depth are chosen so that the hand's leading surface,
+    grown sideways by ``lateral_margin``, stops ``clearance_margin`` short of every seen point; a grasp whose
+    fingertips would then not pass the top of the object between the pads by ``engagement`` (or half a flat
+    object's height) is not executed. The robot takes the first clear one of the detector's best
+    ``clearance_candidates`` rectangles (every detector alike; the oracle's are its labels, best grade first);
+    a trial without one fails as ``no_clearance``. ``depth_filter`` px the median filter on the depth map before
+    the check; points less than ``table_band`` m above the table are left out (the table itself is kept off by
+    ``min_tcp_height``; the sensor's noise and quantisation put its points up to about 4 mm above it).
     """
 
     pregrasp: float = 0.10
@@ -111,6 +124,14 @@ class TrialConfig:
     ik_method: str = "jacobian"
     calibration_error: float = 0.0
     open_to: str = "max"
+    clearance: bool = True
+    clearance_candidates: int = 10
+    clearance_margin: float = 0.002
+    lateral_margin: float = 0.0
+    table_band: float = 0.005
+    engagement: float = 0.01
+    opening_step: float = 0.01
+    depth_filter: int = 5
 
     def __post_init__(self):
         if self.open_to not in ("rectangle", "max"):
@@ -185,7 +206,9 @@ class TrialOutcome:
     ``grasped`` the object was between the closed fingers and rose with them; ``held`` grasp-and-hold success;
     ``failure`` one of :data:`FAILURES` or ``""``; ``detail`` human-readable specifics; ``target`` the name of
     the object the grasp went to (the object under the rectangle's centre, ``""`` if none); ``width`` m the
-    opening the rectangle asked for; ``ik_iterations`` summed over the IK solves; ``sim_time`` simulated seconds.
+    opening the rectangle asked for; ``ik_iterations`` summed over the IK solves; ``sim_time`` simulated seconds;
+    ``rank`` which of the detector's rectangles was executed (0 = its best; later ones when the finger clearance
+    ruled out the better ones); ``opening`` m the fingers opened to before the approach (0 if they never did).
     """
 
     seed: int
@@ -202,6 +225,8 @@ class TrialOutcome:
     width: float
     ik_iterations: int
     sim_time: float
+    rank: int = 0
+    opening: float = 0.0
 
     @classmethod
     def from_dict(cls, d: dict) -> TrialOutcome:
@@ -213,6 +238,7 @@ class TrialOutcome:
         d["objects"] = list(self.objects)
         d["categories"] = list(self.categories)
         d["width"] = round(self.width, 4)
+        d["opening"] = round(self.opening, 4)
         d["sim_time"] = round(self.sim_time, 3)
         return d
 
@@ -483,6 +509,7 @@ class Scene:
         self.frame: Frame | None = None
         self.background: Frame | None = None
         self._shots = 0
+        self._cloud: tuple[Frame, np.ndarray] | None = None
 
     @property
     def bodies(self) -> list[int]:
@@ -601,6 +628,24 @@ class Scene:
                      meta={"seed": self.seed, "image_id": f"trial-{self.seed}", "labelled": labelled,
                            "ideal_depth": ideal, "objects": [o.name for o in self.objects]})
 
+    def cloud(self, median: int = 5, fill: int = 7) -> np.ndarray:
+        """The points ``(N, 3)`` of the current frame in the world, as the robot believes them: the sensor's
+        depth map with its holes filled by the nearest surface within ``fill`` px (the sensor drops the pixels
+        along depth edges, just where the fingers pass an object's rim; the nearer surface is the cautious
+        guess), median-filtered over ``median`` px against its noise, through the believed camera pose."""
+        if self._cloud is None or self._cloud[0] is not self.frame:
+            d = self.frame.depth.astype(np.float32)
+            valid = np.isfinite(d) & (d > 0)
+            far = np.float32(1e3)
+            d = np.where(valid, d, far)
+            d = np.where(valid, d, cv2.erode(d, np.ones((fill, fill), np.uint8)))
+            if median > 1:
+                d = cv2.medianBlur(d, median)
+            keep = d < far
+            pts = depth_to_points(d, self.frame.K)[keep]
+            self._cloud = (self.frame, self.camera.to_world(pts))
+        return self._cloud[1]
+
     def close(self) -> None:
         self.world.close()
 
@@ -637,15 +682,56 @@ def _flip(T: np.ndarray) -> np.ndarray:
     return F
 
 
+def _openings(width: float, max_opening: float, config: TrialConfig) -> list[float]:
+    """The openings a grasp may use: from fully open down in ``opening_step`` steps to the rectangle's width
+    (``open_to="max"``), or the rectangle's width alone (``"rectangle"``)."""
+    if config.open_to == "rectangle":
+        return [min(width, max_opening)]
+    n = max(0, int(np.floor((max_opening - width) / config.opening_step + 1e-9)))
+    return [max_opening - k * config.opening_step for k in range(n + 1)]
+
+
+def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialConfig,
+               kin: ikmod.Kinematics) -> tuple[np.ndarray | None, float, str]:
+    """The grasp ``T_grasp`` (TCP, world) made clear of what the camera sees (:func:`grasplib.clearance.plan`):
+    ``(T, opening, "")`` with the TCP moved back along the approach as far as needed, or ``(None, 0, reason)``."""
+    pts = scene.cloud(config.depth_filter)
+    # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
+    pts = pts[pts[:, 2] > config.table_band]
+    local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
+    local = local[(np.abs(local[:, 0]) < 0.06) & (np.abs(local[:, 1]) < 0.13)]  # the hand's columns
+    profiles = [kin.gripper_profile(o).inflated(config.lateral_margin)
+                for o in _openings(width, scene.robot.config.max_opening, config)]
+    pl, why = clearance.plan(local, profiles, config.clearance_margin, config.engagement)
+    if pl is None:
+        return None, 0.0, why
+    T = T_grasp.copy()
+    T[:3, 3] += T_grasp[:3, 2] * pl.shift
+    return T, pl.opening, ""
+
+
+def first_clear(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.Kinematics) -> int:
+    """The index of the first of ``corners`` ``(N, 4, 2)`` (best first, at most ``clearance_candidates``) whose
+    grasp is clear in either half turn; ``0`` when none is (its trial then fails as ``no_clearance``)."""
+    for k, c in enumerate(corners[:config.clearance_candidates]):
+        try:
+            T, width = grasp_pose_world(scene.frame, rect.corners_to_centre(c)[0], scene.camera, config)
+        except DepthMissingError:
+            continue
+        if any(clear_pose(scene, q, width, config, kin)[0] is not None for q in (T, _flip(T))):
+            return k
+    return 0
+
+
 def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.Kinematics,
             observer: Callable[[str, float], None] | None = None) -> dict:
     """Run the robot part of a trial on a built scene for one rectangle ``(4, 2)``.
 
     Returns a dict with ``reached``, ``grasped``, ``held``, ``failure``, ``detail``, ``target`` (body id or -1),
-    ``width``, ``ik_iterations``, ``sim_time``.
+    ``width``, ``opening``, ``ik_iterations``, ``sim_time``.
     """
     out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
-               ik_iterations=0, sim_time=0.0)
+               opening=0.0, ik_iterations=0, sim_time=0.0)
     frame = scene.frame
     params = rect.corners_to_centre(corners)[0]
     # the object the rectangle's centre falls on (for the hold check and the per-object table)
@@ -661,22 +747,34 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
             out.update(failure="no_depth", detail=str(e))
             return out
         out["width"] = width
-        # choose the half turn of the grasp that the wrist reaches with the smaller joint-7 rotation
+        # choose the half turn of the grasp that is clear and that the wrist reaches with the smaller joint-7
+        # rotation
         n_app = max(1, int(round(config.pregrasp / config.approach_step)))
-        best = None
+        max_open = scene.robot.config.max_opening
+        best, last, blocked = None, None, []
         for T in (T_grasp, _flip(T_grasp)):
+            opening = max_open if config.open_to == "max" else min(width, max_open)
+            if config.clearance:
+                T, opening, why = clear_pose(scene, T, width, config, kin)
+                if T is None:
+                    blocked.append(why)
+                    continue
             r = ikmod.solve(kin, T, scene.robot.joint_positions(), config.ik_method)
             out["ik_iterations"] += r.iterations
             if r.success and (best is None or abs(r.q[6] - scene.robot.config.rest[6]) <
                               abs(best[1].q[6] - scene.robot.config.rest[6])):
-                best = (T, r)
+                best = (T, r, opening)
             elif best is None and not r.success:
                 last = r
         if best is None:
+            if last is None:
+                out.update(failure="no_clearance", detail=blocked[0])
+                return out
             kind = "unreachable" if last.failure_kind == "unreachable" else "ik_failure"
             out.update(failure=kind, detail=f"grasp pose: {last.reason}")
             return out
-        T_grasp, r_grasp = best
+        T_grasp, r_grasp, opening = best
+        out["opening"] = opening
         poses = _target_poses(T_grasp, config, n_app)
         qs_rev, fail, detail, its = _solve_path(run, poses[::-1], r_grasp.q)  # from the grasp back out
         out["ik_iterations"] += its
@@ -686,8 +784,7 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         qs = qs_rev[::-1]
         # 1. to the pregrasp, gripper open
         run.stage = "pregrasp"
-        max_open = scene.robot.config.max_opening
-        scene.robot.command_gripper(max_open if config.open_to == "max" else min(width, max_open))
+        scene.robot.command_gripper(opening)
         res = run.move(qs[0], watch=run.bodies)
         # 2. straight approach along the approach vector
         if not res:
@@ -790,7 +887,8 @@ def _trial_on(scene: Scene, method: str, setup: Setup, detector, kin, observer) 
     if len(dets) == 0:
         return TrialOutcome(scene.seed, method, names_, cats, None, False, False, False, "no_detection",
                             "the detector returned no rectangle", "", 0.0, 0, 0.0), -1
-    best = dets.best
+    rank = first_clear(scene, dets.corners, setup.trial, kin) if setup.trial.clearance else 0
+    best = dets.corners[rank]
     # a labelled scene without positives (an object wider than the gripper): no prediction can be correct
     correct = bool(metrics.rectangle_metric(best, scene.frame.positives)) if scene.frame.meta["labelled"] else None
     obs = None if observer is None else (lambda stage, t: observer(scene, stage, t))
@@ -799,7 +897,7 @@ def _trial_on(scene: Scene, method: str, setup: Setup, detector, kin, observer) 
     tname = scene.objects[scene.bodies.index(target)].name if target in scene.bodies else ""
     return TrialOutcome(scene.seed, method, names_, cats, correct, r["reached"], r["grasped"], r["held"],
                         r["failure"], r["detail"], tname, float(r["width"]), int(r["ik_iterations"]),
-                        float(r["sim_time"])), target
+                        float(r["sim_time"]), rank, float(r["opening"])), target
 
 
 # -- table clearing ----------------------------------------------------------------------------------------------
@@ -957,6 +1055,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
     parser.add_argument("--open", dest="open_to", default="max", choices=["max", "rectangle"],
                         help="open the fingers fully (default) or to the rectangle's width before the approach")
+    parser.add_argument("--no-clearance", dest="clearance", action="store_false",
+                        help="execute the detector's best rectangle as it is, without the finger-clearance check "
+                             "on the depth map (opening, depth, and the next rectangle when blocked)")
     parser.add_argument("--rows", action="store_true", help="also print every trial's outcome")
     parser.add_argument("--labelled-only", action="store_true",
                         help="with --objects test: only the labelled dataset scenes (no unlabelled top-up)")
@@ -995,7 +1096,7 @@ def run(args: argparse.Namespace) -> int:
                         "(made by `python -m grasplib evaluate --save-model FILE`)")
     args.detector = detector
     setup = Setup(trial=replace(TrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
-                                hold=args.hold, open_to=args.open_to))
+                                hold=args.hold, open_to=args.open_to, clearance=args.clearance))
     objects: tuple[Primitive, ...] = ()
     if args.objects == "test":
         if args.method == "oracle" and not args.labelled_only:
@@ -1014,6 +1115,7 @@ def run(args: argparse.Namespace) -> int:
     report: dict = {"method": args.method, "model": paths.relative(args.model) if args.model else None,
                     "objects": args.objects, "seed": args.seed, "ik": args.ik,
                     "calibration_error": args.calibration_error, "hold_s": args.hold, "open_to": args.open_to,
+                    "clearance": args.clearance,
                     "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
                                 + ("novel objects: dataset test scenes with physics labels, then unlabelled drops"
                                    if args.objects == "test"

@@ -1,0 +1,112 @@
+"""``python -m grasplib experiments`` — every committed robot-trial report of ``data/trials/``, remade by one command.
+
+Each report is one run of ``python -m grasplib trials …`` with the arguments listed in :data:`REPORTS`; notebook 05
+reads the reports, so it re-executes in the test budget while the trials themselves (about 100 CPU-minutes in all
+on this 2-core machine) do not. Reports are made one after another, or ``--jobs N`` at a time, and each is written
+in one piece when its run finishes. Reports that already exist are kept unless named with ``--force``, so an
+interrupted run resumes where it stopped (to remake everything resumably: delete the reports, then run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+from .. import paths
+
+OUT = paths.DATA / "trials"
+JIANG_REAL = ("--method", "jiang2011-two-step-rgbd", "--model", "data/models/jiang2011-two-step-rgbd.npz")
+JIANG_SIM = ("--method", "jiang2011-two-step-rgbd", "--model", "data/models/jiang2011-two-step-rgbd-sim.npz")
+DETECTORS = {  # report name part → detector arguments
+    "jiang2011-two-step-rgbd": JIANG_REAL,
+    "jiang2011-two-step-rgbd-sim": JIANG_SIM,
+    "oracle": ("--method", "oracle"),
+    "centroid-axis": ("--method", "centroid-axis"),
+    "random-candidate": ("--method", "random-candidate"),
+}
+NOVEL = ("--objects", "test", "--trials", "10", "--seed", "0", "--rows")
+PRIMITIVES = ("--objects", "primitives", "--trials", "10", "--seed", "0", "--rows")
+
+
+def _reports() -> dict[str, tuple[str, ...]]:
+    r: dict[str, tuple[str, ...]] = {}
+    for name, det in DETECTORS.items():
+        only = ("--labelled-only",) if name == "oracle" else ()  # the oracle needs physics labels
+        r[f"novel_{name}"] = det + NOVEL + only
+        r[f"primitives_{name}"] = det + PRIMITIVES
+    for name in ("jiang2011-two-step-rgbd-sim", "centroid-axis"):
+        r[f"novel_{name}_open-rectangle"] = DETECTORS[name] + NOVEL + ("--open", "rectangle")
+    for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis"):
+        only = ("--labelled-only",) if name == "oracle" else ()
+        r[f"novel_{name}_no-clearance"] = DETECTORS[name] + NOVEL + only + ("--no-clearance",)
+    r["primitives_centroid-axis_calib3mm"] = (DETECTORS["centroid-axis"] + PRIMITIVES[:2] +
+                                              ("--trials", "3", "--seed", "0", "--calibration-error", "0.003",
+                                               "--rows"))
+    r["primitives_oracle_builtin-ik"] = (DETECTORS["oracle"] + PRIMITIVES[:2] +
+                                         ("--trials", "3", "--seed", "0", "--ik", "builtin", "--rows"))
+    for n in (5, 8):
+        for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis", "random-candidate"):
+            r[f"clearing{n}_{name}"] = DETECTORS[name] + ("--clear", str(n), "--trials", "3", "--seed", "0", "--rows")
+    return r
+
+
+REPORTS = _reports()
+
+
+def command(name: str) -> list[str]:
+    """The command line that makes report ``name``."""
+    return ["python", "-m", "grasplib", "trials", *REPORTS[name]]
+
+
+def make(name: str) -> tuple[str, float, str]:
+    """Run report ``name``'s trials and write ``data/trials/<name>.json`` when they finish. Returns
+    ``(name, seconds, error)``; a failed run leaves no report (and any earlier one untouched)."""
+    OUT.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    part = OUT / f".{name}.json.part"
+    with open(part, "w") as out:
+        res = subprocess.run([sys.executable, *command(name)[1:]], stdout=out, stderr=subprocess.PIPE, text=True,
+                             cwd=paths.REPO, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    if res.returncode != 0:
+        part.unlink(missing_ok=True)
+        tail = res.stderr.strip().splitlines()[-1:] or [f"exit status {res.returncode}"]
+        return name, time.perf_counter() - t0, tail[0]
+    part.replace(OUT / f"{name}.json")
+    return name, time.perf_counter() - t0, ""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("names", nargs="*", metavar="NAME", help="reports to make (default: all; see --list)")
+    parser.add_argument("--force", action="store_true", help="remake the reports even if they exist")
+    parser.add_argument("--jobs", type=int, default=1, help="trial runs at a time (default 1)")
+    parser.add_argument("--list", action="store_true", help="print each report's command and whether it exists")
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..cli import UserError
+
+    unknown = sorted(set(args.names) - set(REPORTS))
+    if unknown:
+        raise UserError(f"unknown report(s) {', '.join(unknown)}; `--list` shows them")
+    names = args.names or list(REPORTS)
+    if args.list:
+        for n in names:
+            state = "made" if (OUT / f"{n}.json").is_file() else "missing"
+            print(f"{n:52s} {state:8s} {' '.join(command(n))}")
+        return 0
+    todo = [n for n in names if args.force or not (OUT / f"{n}.json").is_file()]
+    print(f"{len(todo)} of {len(names)} reports to make, {max(1, args.jobs)} at a time", flush=True)
+    failed = []
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for name, seconds, error in pool.map(make, todo):
+            print(f"  {name}: {'FAILED: ' + error if error else 'done'} in {seconds:.0f} s", flush=True)
+            if error:
+                failed.append(name)
+    if failed:
+        print(f"{len(failed)} failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
