@@ -195,3 +195,19 @@ def test_the_fingers_open_to_the_rectangle_width_before_the_approach(open_to):
 def test_an_unknown_opening_rule_is_refused():
     with pytest.raises(ValueError, match="open_to"):
         T.TrialConfig(open_to="half")
+
+
+def test_the_first_clear_rectangle_is_taken_and_the_best_when_none_is(monkeypatch):
+    corners = rect.centre_to_corners(np.array([[100.0 + 10 * k, 100.0, 0.0, 40.0, 20.0] for k in range(6)]))
+    scene = type("S", (), {"frame": None, "camera": None})()
+    monkeypatch.setattr(T, "grasp_pose_world", lambda frame, params, camera, config: (np.eye(4) * params[0], 0.05))
+    clear = set()
+    monkeypatch.setattr(T, "clear_pose",
+                        lambda sc, Tg, w, config, kin: (Tg if round(Tg[0, 0]) in clear else None, w, ""))
+    cfg = replace(FAST.trial, clearance_candidates=4)
+    assert T.first_clear(scene, corners, cfg, None) == 0  # none clear: the best, which then fails as no_clearance
+    clear.update({130, 140})
+    assert T.first_clear(scene, corners, cfg, None) == 3  # the first clear one
+    clear.clear()
+    clear.add(150)  # clear, but beyond the 4 candidates tried
+    assert T.first_clear(scene, corners, cfg, None) == 0
