@@ -450,7 +450,7 @@ def _solve_path(run: _Run, poses: list[np.ndarray], q0: np.ndarray) -> tuple[lis
 
 
 # Trials step the world with 20 solver iterations instead of the labelling's 50: a 30 s hold is 7200 steps.
-# bench/bench_trials.py measures both: 1.74 vs 2.04 CPU seconds per trial, identical outcomes on 10 of 10 objects.
+# bench/bench_trials.py measures both: 1.36 vs 1.51 CPU seconds per trial, identical outcomes on 10 of 10 objects.
 TRIAL_WORLD = replace(WorldConfig(), solver_iterations=20)
 
 
