@@ -102,13 +102,13 @@ class TrialConfig:
     fingertips would then not pass the top of the object between the pads by ``engagement`` (or half a flat
     object's height) is not executed. The robot takes the first clear one of the detector's best
     ``clearance_candidates`` rectangles (every detector alike; the oracle's are its labels, best grade first);
-    a trial without one fails as ``no_clearance``. ``depth_filter`` px the median filter on the depth map before
-    the check; points less than ``table_band`` m above the table are left out (the table itself is kept off by
-    ``min_tcp_height``; the sensor's noise and quantisation put its points up to about 4 mm above it). The
-    hole filling of :meth:`Scene.cloud`, ``lateral_margin = 0`` and ``table_band`` were chosen on the labelled
-    scenes of the dataset's *training* objects with the oracle (135 trials): 109 held, against 100 without the
-    hole filling, 108 without the table band (97 with a 2 mm lateral margin on top, 105 with a 5 mm engagement)
-    and 88 without the check.
+    a trial without one fails as ``no_clearance``. The depth map's holes are filled with the nearest surface
+    within ``hole_fill`` px and it is median-filtered over ``depth_filter`` px; points less than ``table_band`` m
+    above the table are left out (the table itself is kept off by ``min_tcp_height``; the sensor's noise and
+    quantisation put its points up to about 4 mm above it). The hole filling, ``lateral_margin = 0`` and
+    ``table_band`` were chosen on the labelled scenes of the dataset's *training* objects with the oracle (135
+    trials): 109 held, against 100 without the hole filling, 108 without the table band (97 with a 2 mm lateral
+    margin on top, 105 with a 5 mm engagement) and 88 without the check.
     """
 
     pregrasp: float = 0.10
@@ -138,6 +138,7 @@ class TrialConfig:
     engagement: float = 0.01
     opening_step: float = 0.01
     depth_filter: int = 5
+    hole_fill: int = 7
 
     def __post_init__(self):
         if self.open_to not in ("rectangle", "max"):
@@ -701,7 +702,7 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
                kin: ikmod.Kinematics) -> tuple[np.ndarray | None, float, str]:
     """The grasp ``T_grasp`` (TCP, world) made clear of what the camera sees (:func:`grasplib.clearance.plan`):
     ``(T, opening, "")`` with the TCP moved back along the approach as far as needed, or ``(None, 0, reason)``."""
-    pts = scene.cloud(config.depth_filter)
+    pts = scene.cloud(config.depth_filter, config.hole_fill)
     # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
     pts = pts[pts[:, 2] > config.table_band]
     local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
