@@ -163,10 +163,11 @@ def gripper_profile(client: BulletClient, body: int, opening: float, cell: float
     first hit is the farthest point along the approach the gripper occupies there. ``client`` must hold only
     the robot (a :class:`grasplib.sim.ik.Kinematics` copy), or the rays would hit the scene; the arm is put at
     rest, and only hits on the hand and the fingers count (the arm is behind the hand's shadow)."""
-    for j, qj in zip(ARM_JOINTS, RobotConfig().rest, strict=True):
+    cfg = RobotConfig()
+    for j, qj in zip(ARM_JOINTS, cfg.rest, strict=True):
         client.resetJointState(body, j, qj, 0.0)
     for j in FINGER_JOINTS:
-        client.resetJointState(body, j, float(np.clip(opening, 0.0, 0.08)) / 2, 0.0)
+        client.resetJointState(body, j, float(np.clip(opening, 0.0, cfg.max_opening)) / 2, 0.0)
     ls = client.getLinkState(body, TCP_LINK, computeForwardKinematics=True)
     T = pose_matrix(ls[4], ls[5])
     nx, ny = int(round(2 * half_extent[0] / cell)), int(round(2 * half_extent[1] / cell))
@@ -178,8 +179,8 @@ def gripper_profile(client: BulletClient, body: int, opening: float, cell: float
     start = np.stack([X.ravel(), Y.ravel(), np.full(X.size, front)], 1)
     end = start.copy()
     end[:, 2] = back
-    to_world = lambda q: q @ T[:3, :3].T + T[:3, 3]  # noqa: E731
-    hits = client.rayTestBatch(to_world(start).tolist(), to_world(end).tolist())
+    R, t = T[:3, :3], T[:3, 3]
+    hits = client.rayTestBatch((start @ R.T + t).tolist(), (end @ R.T + t).tolist())
     lead = np.full(X.size, -np.inf)
     for k, h in enumerate(hits):
         if h[0] == body and h[1] in (HAND_LINK, *FINGER_LINKS):
