@@ -29,7 +29,10 @@ DETECTORS = {  # report name part → detector arguments
     "random-candidate": ("--method", "random-candidate"),
 }
 NOVEL = ("--objects", "test", "--trials", "10", "--seed", "0", "--rows")
-PRIMITIVES = ("--objects", "primitives", "--trials", "10", "--seed", "0", "--rows")
+
+
+def _primitives(trials: int = 10) -> tuple[str, ...]:
+    return ("--objects", "primitives", "--trials", str(trials), "--seed", "0", "--rows")
 
 
 def _reports() -> dict[str, tuple[str, ...]]:
@@ -37,17 +40,15 @@ def _reports() -> dict[str, tuple[str, ...]]:
     for name, det in DETECTORS.items():
         only = ("--labelled-only",) if name == "oracle" else ()  # the oracle needs physics labels
         r[f"novel_{name}"] = det + NOVEL + only
-        r[f"primitives_{name}"] = det + PRIMITIVES
+        r[f"primitives_{name}"] = det + _primitives()
     for name in ("jiang2011-two-step-rgbd-sim", "centroid-axis"):
         r[f"novel_{name}_open-rectangle"] = DETECTORS[name] + NOVEL + ("--open", "rectangle")
     for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis"):
         only = ("--labelled-only",) if name == "oracle" else ()
         r[f"novel_{name}_no-clearance"] = DETECTORS[name] + NOVEL + only + ("--no-clearance",)
-    r["primitives_centroid-axis_calib3mm"] = (DETECTORS["centroid-axis"] + PRIMITIVES[:2] +
-                                              ("--trials", "3", "--seed", "0", "--calibration-error", "0.003",
-                                               "--rows"))
-    r["primitives_oracle_builtin-ik"] = (DETECTORS["oracle"] + PRIMITIVES[:2] +
-                                         ("--trials", "3", "--seed", "0", "--ik", "builtin", "--rows"))
+    r["primitives_centroid-axis_calib3mm"] = (DETECTORS["centroid-axis"] + _primitives(3) +
+                                              ("--calibration-error", "0.003"))
+    r["primitives_oracle_builtin-ik"] = DETECTORS["oracle"] + _primitives(3) + ("--ik", "builtin")
     for n in (5, 8):
         for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis", "random-candidate"):
             r[f"clearing{n}_{name}"] = DETECTORS[name] + ("--clear", str(n), "--trials", "3", "--seed", "0", "--rows")

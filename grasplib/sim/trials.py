@@ -706,9 +706,10 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
     # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
     pts = pts[pts[:, 2] > config.table_band]
     local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
-    local = local[(np.abs(local[:, 0]) < 0.06) & (np.abs(local[:, 1]) < 0.13)]  # the hand's columns
     profiles = [kin.gripper_profile(o).inflated(config.lateral_margin)
                 for o in _openings(width, scene.robot.config.max_opening, config)]
+    grid = profiles[0]  # every profile spans the same columns, centred on the TCP
+    local = local[(np.abs(local[:, 0]) < -grid.x0) & (np.abs(local[:, 1]) < -grid.y0)]
     pl, why = clearance.plan(local, profiles, config.clearance_margin, config.engagement)
     if pl is None:
         return None, 0.0, why
@@ -757,10 +758,9 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         # choose the half turn of the grasp that is clear and that the wrist reaches with the smaller joint-7
         # rotation
         n_app = max(1, int(round(config.pregrasp / config.approach_step)))
-        max_open = scene.robot.config.max_opening
         best, last, blocked = None, None, []
         for T in (T_grasp, _flip(T_grasp)):
-            opening = max_open if config.open_to == "max" else min(width, max_open)
+            opening = _openings(width, scene.robot.config.max_opening, config)[0]  # the widest allowed
             if config.clearance:
                 T, opening, why = clear_pose(scene, T, width, config, kin)
                 if T is None:
