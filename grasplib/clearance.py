@@ -17,7 +17,8 @@ cloud, before any motion:
 * :func:`plan` chooses, among the openings it is given, the one that lets the TCP go deepest (at most to the
   planned pose), and says no when the fingertips would then not pass the top of the object between the pads by
   ``engagement`` (or by half the object's seen height there, for objects flatter than twice that): a grasp the
-  robot can reach only by stopping above the object holds nothing.
+  robot can reach only by stopping above the object holds nothing. Where the sensor returned no depth between
+  the pads (a dark object), the object's top is unknown and only the fingers' paths are checked.
 
 Everything is in metres, points already in the planned TCP frame (``R.T @ (p - t)``), so the check does not care
 where the camera is or which sensor made the points.
@@ -29,6 +30,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+
+#: the share of unseen points between the pads (of all there, table included) above which an empty-looking
+#: space between the pads is taken for an object the depth sensor cannot see (see :func:`plan`); a bare table
+#: loses about 0.2 % of its pixels to random dropout, a dark object between the pads a quarter or more
+UNSEEN_SHARE = 0.2
 
 
 @dataclass(frozen=True)
@@ -66,6 +72,10 @@ class GripperProfile:
         lead = ndimage.maximum_filter(self.lead, size=2 * r + 1, mode="constant", cval=-np.inf)
         return GripperProfile(self.opening, self.cell, self.x0, self.y0, lead, self.pad_half_width)
 
+    def between(self, points: np.ndarray) -> np.ndarray:
+        """The mask of points ``(N, 3)`` (TCP frame) in the space between the pads."""
+        return (np.abs(points[:, 0]) <= self.pad_half_width) & (np.abs(points[:, 1]) < self.opening / 2)
+
     def columns(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For points ``(N, 3)`` of the TCP frame: the mask of those inside the grid and their cell indices."""
         i = np.floor((points[:, 0] - self.x0) / self.cell).astype(np.int64)
@@ -96,27 +106,46 @@ class Plan:
 
 
 def plan(points: np.ndarray, profiles: list[GripperProfile], margin: float = 0.002,
-         engagement: float = 0.01, tolerance: float = 0.002) -> tuple[Plan | None, str]:
+         engagement: float = 0.01, tolerance: float = 0.002, table: np.ndarray | None = None,
+         unseen: np.ndarray | None = None) -> tuple[Plan | None, str]:
     """The opening, among ``profiles``, that lets the TCP go deepest without touching ``points`` (TCP frame),
     stopping ``margin`` short of the first contact and never past the planned pose; of the openings that go
     within ``tolerance`` of the deepest (sensor noise on a wider patch of table must not narrow the grasp), the
     widest, which leaves the most room for errors of perception and calibration. Returns ``(plan, "")``, or
     ``(None, reason)`` when no opening leaves the fingertips ``min(engagement, h / 2)`` past the top of what lies
     between the pads, ``h`` the depth range of the points there (from a flat object's top to its lowest seen
-    point)."""
+    point).
+
+    ``table`` (N,) marks the points of the known support surface: not obstacles (the caller keeps the fingers
+    off it), but seen floor. ``unseen`` (N,) marks the points whose depth the sensor did not return (placed at a
+    guess): when nothing but the table lies between the pads and at least :data:`UNSEEN_SHARE` of what lies
+    there is unseen, the object there is one the depth sensor cannot see (a dark surface), so its top is unknown
+    and the grasp goes ahead on the fingers' paths alone (``engagement`` NaN) instead of being refused as empty.
+    """
     if not profiles:
         raise ValueError("plan() needs at least one gripper profile")
     points = np.asarray(points, float).reshape(-1, 3)
-    points = points[np.all(np.isfinite(points), axis=1)]
+    n = len(points)
+    table = np.zeros(n, bool) if table is None else np.asarray(table, bool)
+    unseen = np.zeros(n, bool) if unseen is None else np.asarray(unseen, bool)
+    if table.shape != (n,) or unseen.shape != (n,):
+        raise ValueError(f"table and unseen must be ({n},) masks, got {table.shape} and {unseen.shape}")
+    finite = np.all(np.isfinite(points), axis=1)
+    points, table, unseen = points[finite], table[finite], unseen[finite]
+    obstacles = points[~table]
     feasible: list[Plan] = []
     reasons = []
     for prof in sorted(profiles, key=lambda q: -q.opening):
-        shift = min(0.0, advance(points, prof) - margin)
-        between = (np.abs(points[:, 0]) <= prof.pad_half_width) & (np.abs(points[:, 1]) < prof.opening / 2)
+        shift = min(0.0, advance(obstacles, prof) - margin)
+        between = prof.between(obstacles)
         if not between.any():
-            reasons.append(f"{prof.opening * 1000:.0f} mm: nothing between the pads")
+            space = prof.between(points)
+            if space.any() and unseen[space].mean() >= UNSEEN_SHARE:
+                feasible.append(Plan(prof.opening, shift, float("nan")))
+            else:
+                reasons.append(f"{prof.opening * 1000:.0f} mm: nothing between the pads")
             continue
-        top, low = float(np.min(points[between, 2])), float(np.max(points[between, 2]))
+        top, low = float(np.min(obstacles[between, 2])), float(np.max(obstacles[between, 2]))
         reach = prof.tip + shift - top
         if reach < min(engagement, (low - top) / 2):
             reasons.append(f"{prof.opening * 1000:.0f} mm: fingertips stop {reach * 1000:.1f} mm past the top")

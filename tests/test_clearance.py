@@ -85,6 +85,28 @@ def test_a_flat_object_needs_only_half_its_height_of_engagement():
     assert pl is None and "fingertips stop 1.0 mm past the top" in why
 
 
+def test_an_object_the_sensor_cannot_see_is_grasped_on_the_fingers_paths_alone():
+    # a dark bar 4 cm across the closing direction, 1 cm wide: the sensor returned nothing there, so its pixels
+    # sit on the table (where their rays meet it), marked unseen; the table itself is the known support
+    bar = (np.abs(TABLE[:, 0]) < 0.005) & (np.abs(TABLE[:, 1]) < 0.02)
+    pl, why = C.plan(TABLE, OPENINGS, table=np.ones(len(TABLE), bool), unseen=bar)
+    assert why == "" and pl.opening == 0.08 and pl.shift == 0.0 and np.isnan(pl.engagement)
+    # the same table seen in full is empty between the pads at every opening
+    pl, why = C.plan(TABLE, OPENINGS, table=np.ones(len(TABLE), bool))
+    assert pl is None and why.count("nothing between the pads") == len(OPENINGS)
+    # a few dropped pixels (less than UNSEEN_SHARE of the space between the pads) are not an object
+    speck = (np.abs(TABLE[:, 0]) < 0.002) & (np.abs(TABLE[:, 1]) < 0.002)
+    assert C.plan(TABLE, OPENINGS, table=np.ones(len(TABLE), bool), unseen=speck)[0] is None
+    # an unseen object does not make the fingers' paths clear: a neighbour under the 80 mm pads still narrows it
+    wall = slab((-0.03, 0.03), (0.047, 0.07), -0.03)
+    pts = np.vstack([TABLE, wall])
+    is_table = np.arange(len(pts)) < len(TABLE)
+    pl, _ = C.plan(pts, OPENINGS, table=is_table, unseen=np.concatenate([bar, np.zeros(len(wall), bool)]))
+    assert pl.opening == pytest.approx(0.07)
+    with pytest.raises(ValueError, match="masks"):
+        C.plan(TABLE, OPENINGS, table=np.ones(3, bool))
+
+
 def test_non_finite_points_are_ignored_and_no_profile_is_an_error():
     box = slab((-0.02, 0.02), (-0.025, 0.025), -0.02)
     nan = np.full((5, 3), np.nan)

@@ -43,6 +43,29 @@ def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
     assert T.run_trial(spec, "oracle", FAST).failure == "no_detection"
 
 
+def test_an_object_without_depth_is_still_grasped_and_bare_table_is_refused():
+    # a dark object: the sensor returns no depth on it (grasplib.sim.render); here the block's pixels are blanked
+    # (a low one: the hand, which cannot see how tall it is, goes down as far as the fingers' paths allow)
+    scene = T.Scene.build(T.SceneSpec((T.primitive("long block"),), seed=5), FAST)
+    kin = T.ikmod.Kinematics(FAST.robot)
+    try:
+        on_box = scene.frame.object_ids > 0
+        scene.frame = replace(scene.frame, depth=np.where(on_box, np.nan, scene.frame.depth))
+        pts, unseen = scene.cloud(FAST.trial.depth_filter, FAST.trial.hole_fill)
+        assert unseen.sum() >= on_box.sum() and np.abs(pts[:, 2]).max() < 0.01  # nothing seen above the table
+        assert np.abs(pts[unseen, 2]).max() < 0.005  # the unseen pixels lie where their rays meet the table
+        o, _ = T._trial_on(scene, "oracle", FAST, None, kin, None)
+        assert (o.reached, o.held, o.failure) == (True, True, ""), o
+        # a grasp on the bare table beside it is still refused as empty
+        box_uv = np.argwhere(on_box).mean(axis=0)[::-1]
+        bare = rect.centre_to_corners(np.array([box_uv[0] + 150, box_uv[1], 0.0, 40.0, 20.0]))[0]
+        T_bare, width = T.grasp_pose_world(scene.frame, rect.corners_to_centre(bare)[0], scene.camera, FAST.trial)
+        assert T.clear_pose(scene, T_bare, width, FAST.trial, kin)[0] is None
+    finally:
+        kin.close()
+        scene.close()
+
+
 def test_same_seed_twice_gives_identical_outcomes():
     spec = T.SceneSpec((T.primitive("marker"),), seed=17)
     a = T.run_trial(spec, "random-candidate", FAST).to_dict()
@@ -68,6 +91,33 @@ def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
         kin.close()
         scene.close()
     assert r["failure"] == "physics_blowup" and not r["held"]
+
+
+def test_an_approach_stopped_short_is_judged_by_how_close_it_got(monkeypatch):
+    # the approach is a guarded move: something the robot does not watch (the table under a tilted pad) stops it,
+    # and the reach check decides. Stopped at the very end of its last step, it closes and holds; stopped before
+    # its first step, it is 10 cm short of the grasp and fails with the distance
+    real = T._Run.move
+
+    def stopped_at(k, moved):
+        calls = []
+
+        def move(self, q_goal, watch=None, speed=None):
+            if self.stage != "approach":
+                return real(self, q_goal, watch, speed)
+            calls.append(1)
+            res = real(self, q_goal, watch, speed) if moved or len(calls) != k else ""
+            return "timeout: joint error 0.004 rad after 1.5 s" if len(calls) == k else res
+        return move
+
+    spec = T.SceneSpec((T.primitive("cube"),), seed=1)
+    n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
+    monkeypatch.setattr(T._Run, "move", stopped_at(n_app, moved=True))
+    o = T.run_trial(spec, "oracle", FAST)
+    assert (o.reached, o.held, o.failure) == (True, True, ""), o
+    monkeypatch.setattr(T._Run, "move", stopped_at(1, moved=False))
+    o = T.run_trial(spec, "oracle", FAST)
+    assert not o.reached and o.failure == "timeout" and "grasp pose missed by" in o.detail, o
 
 
 def test_unreachable_grasp_is_reported():

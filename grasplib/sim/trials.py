@@ -85,7 +85,9 @@ class TrialConfig:
     the fingers; ``min_opening`` m — fingers closer than this after closing hold nothing; ``held_fraction`` —
     held means the object is above its start by at least this fraction of ``lift``; ``check_every`` steps
     between hold checks; ``blowup_speed`` m/s; ``settle_time`` s before imaging; ``move_timeout`` s extra for a
-    motion to converge; ``ik_method`` ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
+    motion to converge (the straight approach is a guarded move: stopped by something it does not watch, such
+    as the table under a tilted pad's edge, it ends there, and ``reach_position_tol`` decides); ``ik_method``
+    ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
     the believed camera pose (Jiang: 3 mm; 0 = perfect calibration); ``open_to`` ``"max"`` — the widest
     opening the grasp may use is the gripper's full opening (the clearance check below may narrow it) — or
     ``"rectangle"``, the rectangle's opening width and nothing else (Jiang §III reads the rectangle's width as the
@@ -105,10 +107,18 @@ class TrialConfig:
     a trial without one fails as ``no_clearance``. The depth map's holes are filled with the nearest surface
     within ``hole_fill`` px and it is median-filtered over ``depth_filter`` px; points less than ``table_band`` m
     above the table are left out (the table itself is kept off by ``min_tcp_height``; the sensor's noise and
-    quantisation put its points up to about 4 mm above it). The hole filling, ``lateral_margin = 0`` and
-    ``table_band`` were chosen on the labelled scenes of the dataset's *training* objects with the oracle (135
-    trials): 109 held, against 100 without the hole filling, 108 without the table band (97 with a 2 mm lateral
-    margin on top, 105 with a 5 mm engagement) and 88 without the check.
+    quantisation put its points up to about 4 mm above it). Where the sensor returned no depth between the pads (a
+    dark object), the object's top is unknown: the grasp is checked on the fingers' paths alone rather than
+    refused as empty (the hand cannot know how tall such an object is, and may meet a tall one).
+
+    All of it was chosen on the labelled scenes of the dataset's *training* objects with the oracle (135 trials,
+    10 per category), not on the reported trials (whose failures only showed where to look): 109 held with the
+    hole filling, ``lateral_margin = 0`` and ``table_band``, against 100 without the hole filling, 108 without
+    the table band, 97 with a 2 mm lateral margin, 105 with a 5 mm engagement and 88 without the check; then 113
+    with the dark-object rule and 116 with the guarded approach (the sim-trained Jiang model on the same objects,
+    140 trials: 111, 113, 118). Tried there and not adopted: keeping a tilted gripper's lowest corner 2 mm above
+    the table by stopping the TCP short (oracle 110, Jiang 114: the fingers then close above what they should
+    hold).
     """
 
     pregrasp: float = 0.10
@@ -516,7 +526,7 @@ class Scene:
         self.frame: Frame | None = None
         self.background: Frame | None = None
         self._shots = 0
-        self._cloud: tuple[Frame, np.ndarray] | None = None
+        self._cloud: tuple[Frame, np.ndarray, np.ndarray] | None = None
 
     @property
     def bodies(self) -> list[int]:
@@ -635,11 +645,13 @@ class Scene:
                      meta={"seed": self.seed, "image_id": f"trial-{self.seed}", "labelled": labelled,
                            "ideal_depth": ideal, "objects": [o.name for o in self.objects]})
 
-    def cloud(self, median: int = 5, fill: int = 7) -> np.ndarray:
-        """The points ``(N, 3)`` of the current frame in the world, as the robot believes them: the sensor's
-        depth map with its holes filled by the nearest surface within ``fill`` px (the sensor drops the pixels
-        along depth edges, just where the fingers pass an object's rim; the nearer surface is the cautious
-        guess), median-filtered over ``median`` px against its noise, through the believed camera pose."""
+    def cloud(self, median: int = 5, fill: int = 7) -> tuple[np.ndarray, np.ndarray]:
+        """The points ``(N, 3)`` of the current frame in the world, as the robot believes them, and the mask
+        ``(N,)`` of those whose depth the sensor did not return: the sensor's depth map with its holes filled by
+        the nearest surface within ``fill`` px (the sensor drops the pixels along depth edges, just where the
+        fingers pass an object's rim; the nearer surface is the cautious guess), median-filtered over ``median``
+        px against its noise, through the believed camera pose; the pixels still without depth (the inside of a
+        dark object) are put where their ray meets the table, the farthest they can be."""
         if self._cloud is None or self._cloud[0] is not self.frame:
             d = self.frame.depth.astype(np.float32)
             valid = np.isfinite(d) & (d > 0)
@@ -648,10 +660,17 @@ class Scene:
             d = np.where(valid, d, cv2.erode(d, np.ones((fill, fill), np.uint8)))
             if median > 1:
                 d = cv2.medianBlur(d, median)
+            rays = self.camera.to_world(depth_to_points(np.ones_like(d), self.frame.K)) - self.camera.to_world(
+                np.zeros(3))
+            origin_z = float(self.camera.to_world(np.zeros(3))[2])
+            down = rays[..., 2] < 0
+            to_table = np.where(down, -origin_z / np.where(down, rays[..., 2], -1.0), far)
+            unseen = d >= far
+            d = np.where(unseen, to_table, d)
             keep = d < far
-            pts = depth_to_points(d, self.frame.K)[keep]
-            self._cloud = (self.frame, self.camera.to_world(pts))
-        return self._cloud[1]
+            pts = self.camera.to_world(depth_to_points(d, self.frame.K)[keep])
+            self._cloud = (self.frame, pts, (unseen | ~valid)[keep])
+        return self._cloud[1], self._cloud[2]
 
     def close(self) -> None:
         self.world.close()
@@ -702,15 +721,16 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
                kin: ikmod.Kinematics) -> tuple[np.ndarray | None, float, str]:
     """The grasp ``T_grasp`` (TCP, world) made clear of what the camera sees (:func:`grasplib.clearance.plan`):
     ``(T, opening, "")`` with the TCP moved back along the approach as far as needed, or ``(None, 0, reason)``."""
-    pts = scene.cloud(config.depth_filter, config.hole_fill)
+    pts, unseen = scene.cloud(config.depth_filter, config.hole_fill)
     # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
-    pts = pts[pts[:, 2] > config.table_band]
+    table = pts[:, 2] <= config.table_band
     local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
     profiles = [kin.gripper_profile(o).inflated(config.lateral_margin)
                 for o in _openings(width, scene.robot.config.max_opening, config)]
     grid = profiles[0]  # every profile spans the same columns, centred on the TCP
-    local = local[(np.abs(local[:, 0]) < -grid.x0) & (np.abs(local[:, 1]) < -grid.y0)]
-    pl, why = clearance.plan(local, profiles, config.clearance_margin, config.engagement)
+    near = (np.abs(local[:, 0]) < -grid.x0) & (np.abs(local[:, 1]) < -grid.y0)
+    pl, why = clearance.plan(local[near], profiles, config.clearance_margin, config.engagement, table=table[near],
+                             unseen=unseen[near])
     if pl is None:
         return None, 0.0, why
     T = T_grasp.copy()
@@ -793,11 +813,16 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         run.stage = "pregrasp"
         scene.robot.command_gripper(opening)
         res = run.move(qs[0], watch=run.bodies)
-        # 2. straight approach along the approach vector
+        # 2. straight approach along the approach vector, a guarded move: where something the robot does not
+        # watch stops it (the table under a tilted pad's edge), the approach ends there and the reach check below
+        # decides whether that is close enough to the grasp
         if not res:
             run.stage = "approach"
             for q in qs[1:]:
                 res = run.move(q, watch=run.bodies, speed=0.25)
+                if res.startswith("timeout"):
+                    res = ""
+                    break
                 if res:
                     break
         if res:
