@@ -151,11 +151,31 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"point-metric distance in pixels (default {POINT_THRESHOLD_PX:g})")
     p.add_argument("--save-model", metavar="FILE", help="also save the trained model here (for `detect`)")
     p.add_argument("--per-image", action="store_true", help="include each test image's result")
+    p.add_argument("--train-share", type=float, default=1.0, metavar="F",
+                   help="with --sim or --split: train on a seeded random share F of the training objects (a "
+                        "learning curve; default 1)")
+
+
+def object_share(frames: list[Frame], objects: list, share: float, seed: int = 0) -> list[Frame]:
+    """The frames of a seeded random ``share`` (0 < share ≤ 1) of their objects, ``objects[i]`` the object of
+    ``frames[i]`` (at least one object): a learning curve over whole objects, so that a smaller training set is
+    fewer objects and not fewer views of the same ones. The same seed gives nested sets (a smaller share keeps a
+    subset of a larger one's objects)."""
+    if not 0 < share <= 1:
+        raise UserError(f"the training share must be in (0, 1], got {share}")
+    if len(objects) != len(frames):
+        raise ValueError(f"{len(objects)} objects for {len(frames)} frames")
+    ids = sorted({str(o) for o in objects})
+    if share == 1 or not ids:
+        return list(frames)
+    keep = set(np.random.default_rng(seed).permutation(ids)[: max(1, int(round(share * len(ids))))])
+    return [f for f, o in zip(frames, objects, strict=True) if str(o) in keep]
 
 
 def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 0,
-             point_threshold: float = POINT_THRESHOLD_PX) -> dict:
-    """k-fold cross-validation of ``method`` over the images of ``root`` listed in ``split_file``.
+             point_threshold: float = POINT_THRESHOLD_PX, train_share: float = 1.0) -> dict:
+    """k-fold cross-validation of ``method`` over the images of ``root`` listed in ``split_file``; with
+    ``train_share`` < 1 each fold trains on that share of its training objects (:func:`object_share`).
 
     Returns the JSON-ready dict: per fold the :func:`evaluate_frames` result (with ``per_image``) and the training
     summary, and ``images`` — every evaluated image's ``{image_id, object_id, object_name, fold, point, rectangle,
@@ -173,11 +193,13 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
         raise UserError(f"{split_file} lists image(s) absent from {root}: {missing[:5]}")
     index = cornell.read_index(root)
     out = {"method": method, "seed": seed, "root": paths.relative(root), "split": paths.relative(split_file),
-           "folds": [], "images": []}
+           "train_share": train_share, "folds": [], "images": []}
     for k, (train_ids, test_ids) in enumerate(folds):
-        det = train_frames(method, [frames[int(i)] for i in sorted(train_ids)], seed=seed)
+        ids = sorted(int(i) for i in train_ids)
+        train = object_share([frames[i] for i in ids], [object_ids.get(i) for i in ids], train_share, seed)
+        det = train_frames(method, train, seed=seed)
         res = evaluate_frames(det, [frames[int(i)] for i in sorted(test_ids)], point_threshold, per_image=True)
-        out["folds"].append({"fold": k, "train_images": len(train_ids), "test_images": len(test_ids),
+        out["folds"].append({"fold": k, "train_images": len(train), "test_images": len(test_ids),
                              "summary": getattr(det, "summary", {}),
                              **{key: v for key, v in res.items() if key != "per_image"}})
         for row in res["per_image"]:
@@ -219,8 +241,8 @@ def sim_frames(root: Path | str | None = None, kind: str = "single") -> list[Fra
 
 
 def sim_holdout(method: str, training: str = "general", kind: str = "single", root: Path | str | None = None,
-                seed: int = 0, point_threshold: float = POINT_THRESHOLD_PX, save_model: Path | str | None = None
-                ) -> dict:
+                seed: int = 0, point_threshold: float = POINT_THRESHOLD_PX, save_model: Path | str | None = None,
+                train_share: float = 1.0) -> dict:
     """Table I on the simulated dataset: train on the images of the *train* objects, test on the images of the
     novel *test* objects (the object-wise split committed with the catalogue).
 
@@ -229,7 +251,9 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
     images and tests it on the same category's test images — categories whose objects are all test objects have
     no such training set and are listed under ``categories_without_training``. Returns a :func:`crossval`-like
     dict (one "fold" per trained detector; ``images`` rows also carry ``category`` and ``scene``). With
-    ``save_model`` the general detector is also saved there (for ``detect`` and ``trials --model``).
+    ``save_model`` the general detector is also saved there (for ``detect`` and ``trials --model``). With
+    ``train_share`` < 1 only that share of the training objects is trained on (:func:`object_share`; the test
+    images stay the same), for a learning curve.
     """
     if training not in TRAINING:
         raise UserError(f"unknown training {training!r}; known: {', '.join(TRAINING)}")
@@ -237,6 +261,7 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
         raise UserError("--save-model with --sim saves the general detector: use --training general")
     frames = sim_frames(root, kind)
     train = [f for f in frames if f.meta["split"] == "train"]
+    train = object_share(train, [f.meta["object_id"] for f in train], train_share, seed)
     test = [f for f in frames if f.meta["split"] == "test"]
     if training == "general":
         jobs = [("all", train, test)]
@@ -250,7 +275,8 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
     out = {"method": method, "seed": seed, "training": training, "kind": kind,
            "root": paths.relative(root) if root else "data/cache/sim_cornell (export of data/sim)",
            "split": "object-wise: data/sim/catalogue.json split (test = novel objects)",
-           "train_images": len(train), "test_images": len(test),
+           "train_share": train_share, "train_images": len(train),
+           "train_objects": len({str(f.meta["object_id"]) for f in train}), "test_images": len(test),
            "categories_without_training": without,
            "test_images_without_training": sum(f.meta["category"] in without for f in test),
            "folds": [], "images": []}
@@ -281,16 +307,18 @@ def run(args: argparse.Namespace) -> int:
         if args.train or args.test or args.split:
             raise UserError("--sim excludes --train/--test/--split")
         _emit(sim_holdout(args.method, args.training, args.kind, args.root, args.seed, args.point_threshold,
-                          args.save_model), args.out)
+                          args.save_model, args.train_share), args.out)
         return 0
     if args.split:
         if not args.root or args.train or args.test:
             raise UserError("--split needs --root and excludes --train/--test")
-        result = crossval(args.method, args.root, args.split, args.seed, args.point_threshold)
+        result = crossval(args.method, args.root, args.split, args.seed, args.point_threshold, args.train_share)
         _emit(result, args.out)
         return 0
     if not args.train or not args.test:
         raise UserError("give --train DIR (one or more) and --test DIR, or --split FILE --root DIR")
+    if args.train_share != 1.0:
+        raise UserError("--train-share needs --sim or --split")
     train, n_train_unlabelled = [], 0
     for d in args.train:
         frames = read_folder(d)

@@ -71,3 +71,31 @@ def test_detectors_are_trained_on_the_training_objects_only(export, tmp_path, mo
         evaluate.sim_holdout("oracle", "object-specific", root=export, save_model=tmp_path / "m.npz")
     with pytest.raises(UserError, match="unknown training"):
         evaluate.sim_holdout("oracle", "per-object", root=export)
+
+
+def test_a_training_share_keeps_whole_objects_nested_and_the_test_set_whole(export, monkeypatch):
+    frames = list(range(12))  # stand-ins: object of frame i is i // 3 (4 objects, 3 views each)
+    objects = [f"o{i // 3}" for i in frames]
+    half = evaluate.object_share(frames, objects, 0.5, seed=0)
+    quarter = evaluate.object_share(frames, objects, 0.25, seed=0)
+    assert len(half) == 6 and {objects[i] for i in half} == {objects[i] for i in half if i // 3 * 3 in half}
+    assert len({objects[i] for i in half}) == 2 and set(quarter) < set(half)  # whole objects, nested
+    assert evaluate.object_share(frames, objects, 1.0) == frames
+    assert evaluate.object_share(frames, objects, 0.01) == quarter[:3]  # never less than one object
+    for bad in (0.0, 1.5):
+        with pytest.raises(UserError, match="share"):
+            evaluate.object_share(frames, objects, bad)
+
+    seen = []
+    real = evaluate.train_frames
+
+    def spy(method, frames, seed=0, **config):
+        seen.append(sorted(f.meta["scene"] for f in frames))
+        return real(method, frames, seed=seed, **config)
+
+    monkeypatch.setattr(evaluate, "train_frames", spy)
+    res = evaluate.sim_holdout("oracle", "general", root=export, train_share=0.5)
+    # three training objects, one image each: half of them rounds to two, and the test images are all kept
+    assert res["train_share"] == 0.5 and res["train_objects"] == 2 and res["test_images"] == 3
+    assert len(seen[0]) == 2 and set(seen[0]) < {"single_0003", "single_0005", "single_0009"}
+    assert len(res["images"]) == 3
