@@ -55,7 +55,9 @@ def test_oracle_is_perfect_and_object_specific_skips_novel_categories(export):
     json.dumps(specific)  # the CLI prints it
 
 
-def test_detectors_are_trained_on_the_training_objects_only(export, tmp_path, monkeypatch):
+@pytest.fixture
+def trained_on(monkeypatch):
+    """The scenes each detector is trained on, in order (``evaluate.train_frames`` spied on)."""
     seen = []
     real = evaluate.train_frames
 
@@ -64,6 +66,11 @@ def test_detectors_are_trained_on_the_training_objects_only(export, tmp_path, mo
         return real(method, frames, seed=seed, **config)
 
     monkeypatch.setattr(evaluate, "train_frames", spy)
+    return seen
+
+
+def test_detectors_are_trained_on_the_training_objects_only(export, tmp_path, trained_on):
+    seen = trained_on
     evaluate.sim_holdout("oracle", "general", root=export)
     evaluate.sim_holdout("oracle", "object-specific", root=export)
     assert seen == [["single_0003", "single_0005", "single_0009"], ["single_0009"], ["single_0003", "single_0005"]]
@@ -73,7 +80,7 @@ def test_detectors_are_trained_on_the_training_objects_only(export, tmp_path, mo
         evaluate.sim_holdout("oracle", "per-object", root=export)
 
 
-def test_a_training_share_keeps_whole_objects_nested_and_the_test_set_whole(export, monkeypatch):
+def test_a_training_share_keeps_whole_objects_nested_and_the_test_set_whole(export, trained_on):
     frames = list(range(12))  # stand-ins: object of frame i is i // 3 (4 objects, 3 views each)
     objects = [f"o{i // 3}" for i in frames]
     half = evaluate.object_share(frames, objects, 0.5, seed=0)
@@ -86,16 +93,8 @@ def test_a_training_share_keeps_whole_objects_nested_and_the_test_set_whole(expo
         with pytest.raises(UserError, match="share"):
             evaluate.object_share(frames, objects, bad)
 
-    seen = []
-    real = evaluate.train_frames
-
-    def spy(method, frames, seed=0, **config):
-        seen.append(sorted(f.meta["scene"] for f in frames))
-        return real(method, frames, seed=seed, **config)
-
-    monkeypatch.setattr(evaluate, "train_frames", spy)
     res = evaluate.sim_holdout("oracle", "general", root=export, train_share=0.5)
     # three training objects, one image each: half of them rounds to two, and the test images are all kept
     assert res["train_share"] == 0.5 and res["train_objects"] == 2 and res["test_images"] == 3
-    assert len(seen[0]) == 2 and set(seen[0]) < {"single_0003", "single_0005", "single_0009"}
+    assert len(trained_on[0]) == 2 and set(trained_on[0]) < {"single_0003", "single_0005", "single_0009"}
     assert len(res["images"]) == 3
