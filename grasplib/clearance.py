@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-#: the share of unseen points between the pads (of all there, table included) above which an empty-looking
-#: space between the pads is taken for an object the depth sensor cannot see (see :func:`plan`); a bare table
-#: loses about 0.2 % of its pixels to random dropout, a dark object between the pads a quarter or more
+#: the share of the space between the pads whose surface the sensor did not see above which an empty-looking
+#: space there is taken for an object the depth sensor cannot see (see :func:`plan`); a bare table loses about
+#: 0.2 % of its pixels to random dropout, a dark object between the pads covers a quarter of it or more
 UNSEEN_SHARE = 0.2
 
 
@@ -116,20 +116,22 @@ def plan(points: np.ndarray, profiles: list[GripperProfile], margin: float = 0.0
     between the pads, ``h`` the depth range of the points there (from a flat object's top to its lowest seen
     point).
 
-    ``table`` (N,) marks the points of the known support surface: not obstacles (the caller keeps the fingers
-    off it), but seen floor. ``unseen`` (N,) marks the points whose depth the sensor did not return (placed at a
-    guess): when nothing but the table lies between the pads and at least :data:`UNSEEN_SHARE` of what lies
-    there is unseen, the object there is one the depth sensor cannot see (a dark surface), so its top is unknown
-    and the grasp goes ahead on the fingers' paths alone (``engagement`` NaN) instead of being refused as empty.
+    ``table`` (N,) marks points of the known support surface (not obstacles: the caller keeps the fingers off
+    it). ``unseen`` (N,) is, for each point whose depth the sensor did not return (placed at a guess), the area
+    (m²) of surface it stands for, 0 for the points it saw: when no obstacle lies between the pads but unseen
+    points cover at least :data:`UNSEEN_SHARE` of the space there, the object there is one the depth sensor
+    cannot see (a dark surface), so its top is unknown and the grasp goes ahead on the fingers' paths alone
+    (``engagement`` NaN) instead of being refused as empty. The seen table itself is not needed.
     """
     if not profiles:
         raise ValueError("plan() needs at least one gripper profile")
     points = np.asarray(points, float).reshape(-1, 3)
     n = len(points)
     table = np.zeros(n, bool) if table is None else np.asarray(table, bool)
-    unseen = np.zeros(n, bool) if unseen is None else np.asarray(unseen, bool)
+    unseen = np.zeros(n) if unseen is None else np.asarray(unseen, float)
     if table.shape != (n,) or unseen.shape != (n,):
-        raise ValueError(f"table and unseen must be ({n},) masks, got {table.shape} and {unseen.shape}")
+        raise ValueError(f"table and unseen must have one entry per point ({n},), got {table.shape} and "
+                         f"{unseen.shape}")
     finite = np.all(np.isfinite(points), axis=1)
     points, table, unseen = points[finite], table[finite], unseen[finite]
     obstacles = points[~table]
@@ -139,8 +141,8 @@ def plan(points: np.ndarray, profiles: list[GripperProfile], margin: float = 0.0
         shift = min(0.0, advance(obstacles, prof) - margin)
         between = prof.between(obstacles)
         if not between.any():
-            space = prof.between(points)
-            if space.any() and unseen[space].mean() >= UNSEEN_SHARE:
+            space = 2 * prof.pad_half_width * prof.opening  # the area between the pads
+            if unseen[prof.between(points)].sum() >= UNSEEN_SHARE * space:
                 feasible.append(Plan(prof.opening, shift, float("nan")))
             else:
                 reasons.append(f"{prof.opening * 1000:.0f} mm: nothing between the pads")

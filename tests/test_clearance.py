@@ -88,22 +88,26 @@ def test_a_flat_object_needs_only_half_its_height_of_engagement():
 def test_an_object_the_sensor_cannot_see_is_grasped_on_the_fingers_paths_alone():
     # a dark bar 4 cm across the closing direction, 1 cm wide: the sensor returned nothing there, so its pixels
     # sit on the table (where their rays meet it), marked unseen; the table itself is the known support
-    bar = (np.abs(TABLE[:, 0]) < 0.005) & (np.abs(TABLE[:, 1]) < 0.02)
+    # each point of the 1 mm grid stands for 1 mm²
+    bar = ((np.abs(TABLE[:, 0]) < 0.005) & (np.abs(TABLE[:, 1]) < 0.02)) * 1e-6
     pl, why = C.plan(TABLE, OPENINGS, table=np.ones(len(TABLE), bool), unseen=bar)
     assert why == "" and pl.opening == 0.08 and pl.shift == 0.0 and np.isnan(pl.engagement)
     # the same table seen in full is empty between the pads at every opening
     pl, why = C.plan(TABLE, OPENINGS, table=np.ones(len(TABLE), bool))
     assert pl is None and why.count("nothing between the pads") == len(OPENINGS)
     # a few dropped pixels (less than UNSEEN_SHARE of the space between the pads) are not an object
-    speck = (np.abs(TABLE[:, 0]) < 0.002) & (np.abs(TABLE[:, 1]) < 0.002)
+    speck = ((np.abs(TABLE[:, 0]) < 0.002) & (np.abs(TABLE[:, 1]) < 0.002)) * 1e-6
     assert C.plan(TABLE, OPENINGS, table=np.ones(len(TABLE), bool), unseen=speck)[0] is None
     # an unseen object does not make the fingers' paths clear: a neighbour under the 80 mm pads still narrows it
     wall = slab((-0.03, 0.03), (0.047, 0.07), -0.03)
     pts = np.vstack([TABLE, wall])
     is_table = np.arange(len(pts)) < len(TABLE)
-    pl, _ = C.plan(pts, OPENINGS, table=is_table, unseen=np.concatenate([bar, np.zeros(len(wall), bool)]))
+    pl, _ = C.plan(pts, OPENINGS, table=is_table, unseen=np.concatenate([bar, np.zeros(len(wall))]))
     assert pl.opening == pytest.approx(0.07)
-    with pytest.raises(ValueError, match="masks"):
+    # only the unseen points are needed, not the seen table around them
+    pl, why = C.plan(TABLE[bar > 0], OPENINGS, table=np.ones(int((bar > 0).sum()), bool), unseen=bar[bar > 0])
+    assert why == "" and pl.opening == 0.08
+    with pytest.raises(ValueError, match="one entry per point"):
         C.plan(TABLE, OPENINGS, table=np.ones(3, bool))
 
 

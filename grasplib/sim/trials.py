@@ -724,13 +724,17 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
     pts, unseen = scene.cloud(config.depth_filter, config.hole_fill)
     # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
     table = pts[:, 2] <= config.table_band
+    pts, unseen, table = pts[~table | unseen], unseen[~table | unseen], table[~table | unseen]
+    # an unseen point stands for one pixel's footprint, (distance / focal length)² seen head-on
+    K, eye = scene.frame.K, scene.camera.to_world(np.zeros(3))
+    area = np.where(unseen, np.sum((pts - eye) ** 2, axis=1) / (K.fx * K.fy), 0.0)
     local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
     profiles = [kin.gripper_profile(o).inflated(config.lateral_margin)
                 for o in _openings(width, scene.robot.config.max_opening, config)]
     grid = profiles[0]  # every profile spans the same columns, centred on the TCP
     near = (np.abs(local[:, 0]) < -grid.x0) & (np.abs(local[:, 1]) < -grid.y0)
     pl, why = clearance.plan(local[near], profiles, config.clearance_margin, config.engagement, table=table[near],
-                             unseen=unseen[near])
+                             unseen=area[near])
     if pl is None:
         return None, 0.0, why
     T = T_grasp.copy()
