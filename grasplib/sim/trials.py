@@ -660,11 +660,10 @@ class Scene:
             d = np.where(valid, d, cv2.erode(d, np.ones((fill, fill), np.uint8)))
             if median > 1:
                 d = cv2.medianBlur(d, median)
-            rays = self.camera.to_world(depth_to_points(np.ones_like(d), self.frame.K)) - self.camera.to_world(
-                np.zeros(3))
-            origin_z = float(self.camera.to_world(np.zeros(3))[2])
+            eye = self.camera.to_world(np.zeros(3))
+            rays = self.camera.to_world(depth_to_points(np.ones_like(d), self.frame.K)) - eye  # depth 1 m each
             down = rays[..., 2] < 0
-            to_table = np.where(down, -origin_z / np.where(down, rays[..., 2], -1.0), far)
+            to_table = np.where(down, -eye[2] / np.where(down, rays[..., 2], -1.0), far)
             unseen = d >= far
             d = np.where(unseen, to_table, d)
             keep = d < far
@@ -724,7 +723,8 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
     pts, unseen = scene.cloud(config.depth_filter, config.hole_fill)
     # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
     table = pts[:, 2] <= config.table_band
-    pts, unseen, table = pts[~table | unseen], unseen[~table | unseen], table[~table | unseen]
+    keep = ~table | unseen  # the plan needs the obstacles and the unseen points, not the seen table
+    pts, unseen, table = pts[keep], unseen[keep], table[keep]
     # an unseen point stands for one pixel's footprint, (distance / focal length)² seen head-on
     K, eye = scene.frame.K, scene.camera.to_world(np.zeros(3))
     area = np.where(unseen, np.sum((pts - eye) ** 2, axis=1) / (K.fx * K.fy), 0.0)
