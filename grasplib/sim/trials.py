@@ -118,7 +118,7 @@ class TrialConfig:
     with the dark-object rule and 116 with the guarded approach (the sim-trained Jiang model on the same objects,
     140 trials: 111, 113, 118). Tried there and not adopted: keeping a tilted gripper's lowest corner 2 mm above
     the table by stopping the TCP short (oracle 110, Jiang 114: the fingers then close above what they should
-    hold).
+    hold), and a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121: no gain overall).
     """
 
     pregrasp: float = 0.10
