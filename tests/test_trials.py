@@ -49,15 +49,15 @@ def test_an_object_without_depth_is_still_grasped_and_bare_table_is_refused():
     scene = T.Scene.build(T.SceneSpec((T.primitive("long block"),), seed=5), FAST)
     kin = T.ikmod.Kinematics(FAST.robot)
     try:
-        on_box = scene.frame.object_ids > 0
-        scene.frame = replace(scene.frame, depth=np.where(on_box, np.nan, scene.frame.depth))
+        on_block = scene.frame.object_ids > 0
+        scene.frame = replace(scene.frame, depth=np.where(on_block, np.nan, scene.frame.depth))
         pts, unseen = scene.cloud(FAST.trial.depth_filter, FAST.trial.hole_fill)
-        assert unseen.sum() >= on_box.sum() and np.abs(pts[:, 2]).max() < 0.01  # nothing seen above the table
+        assert unseen.sum() >= on_block.sum() and np.abs(pts[:, 2]).max() < 0.01  # nothing seen above the table
         assert np.abs(pts[unseen, 2]).max() < 0.005  # the unseen pixels lie where their rays meet the table
         o, _ = T._trial_on(scene, "oracle", FAST, None, kin, None)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         # a grasp on the bare table beside it is still refused as empty
-        box_uv = np.argwhere(on_box).mean(axis=0)[::-1]
+        box_uv = np.argwhere(on_block).mean(axis=0)[::-1]
         bare = rect.centre_to_corners(np.array([box_uv[0] + 150, box_uv[1], 0.0, 40.0, 20.0]))[0]
         T_bare, width = T.grasp_pose_world(scene.frame, rect.corners_to_centre(bare)[0], scene.camera, FAST.trial)
         assert T.clear_pose(scene, T_bare, width, FAST.trial, kin)[0] is None

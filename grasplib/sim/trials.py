@@ -527,6 +527,7 @@ class Scene:
         self.background: Frame | None = None
         self._shots = 0
         self._cloud: tuple[Frame, np.ndarray, np.ndarray] | None = None
+        self._clearance: tuple[Frame, tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
     @property
     def bodies(self) -> list[int]:
@@ -671,6 +672,23 @@ class Scene:
             self._cloud = (self.frame, pts, (unseen | ~valid)[keep])
         return self._cloud[1], self._cloud[2]
 
+    def clearance_points(self, config: TrialConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """What the clearance check needs of the current frame, made once per frame and setting: the points of
+        :meth:`cloud` that are obstacles or unseen (the seen table is left out: it is known geometry, kept off by
+        ``min_tcp_height``, and its points would only add the sensor's noise), the mask of those within
+        ``table_band`` of the table, and the area (m²) each unseen point stands for, one pixel's footprint,
+        (distance / focal length)² seen head-on (0 for the points the sensor saw)."""
+        key = (config.depth_filter, config.hole_fill, config.table_band)
+        if self._clearance is None or self._clearance[0] is not self.frame or self._clearance[1] != key:
+            pts, unseen = self.cloud(config.depth_filter, config.hole_fill)
+            table = pts[:, 2] <= config.table_band
+            keep = ~table | unseen
+            pts, unseen, table = pts[keep], unseen[keep], table[keep]
+            K, eye = self.frame.K, self.camera.to_world(np.zeros(3))
+            area = np.where(unseen, np.sum((pts - eye) ** 2, axis=1) / (K.fx * K.fy), 0.0)
+            self._clearance = (self.frame, key, (pts, table, area))
+        return self._clearance[2]
+
     def close(self) -> None:
         self.world.close()
 
@@ -720,14 +738,7 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
                kin: ikmod.Kinematics) -> tuple[np.ndarray | None, float, str]:
     """The grasp ``T_grasp`` (TCP, world) made clear of what the camera sees (:func:`grasplib.clearance.plan`):
     ``(T, opening, "")`` with the TCP moved back along the approach as far as needed, or ``(None, 0, reason)``."""
-    pts, unseen = scene.cloud(config.depth_filter, config.hole_fill)
-    # the table is known geometry, kept off by ``min_tcp_height``; its seen points would only add the sensor's noise
-    table = pts[:, 2] <= config.table_band
-    keep = ~table | unseen  # the plan needs the obstacles and the unseen points, not the seen table
-    pts, unseen, table = pts[keep], unseen[keep], table[keep]
-    # an unseen point stands for one pixel's footprint, (distance / focal length)² seen head-on
-    K, eye = scene.frame.K, scene.camera.to_world(np.zeros(3))
-    area = np.where(unseen, np.sum((pts - eye) ** 2, axis=1) / (K.fx * K.fy), 0.0)
+    pts, table, area = scene.clearance_points(config)
     local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
     profiles = [kin.gripper_profile(o).inflated(config.lateral_margin)
                 for o in _openings(width, scene.robot.config.max_opening, config)]
