@@ -34,7 +34,10 @@ def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
     assert o.width > 0.08  # the rectangle asks for more than the gripper's 8 cm
     # the depth map shows the open pads would land on the box: the robot does not move
     assert not o.reached and not o.held and o.failure == "no_clearance" and o.sim_time == 0.0, o
-    assert "no opening clears the depth map" in o.detail
+    assert "more than the hand's opening plus the labels' margins (104 mm)" in o.detail
+    # the depth map alone refuses it too: the open pads would land on the box
+    roomy = replace(FAST, trial=replace(FAST.trial, width_allowance=1.0))
+    assert "no opening clears the depth map" in T.run_trial(spec, "centroid-axis", roomy).detail
     assert o.prediction_correct is False  # no graspable label exists
     # without the check the robot tries, and its fingers hit the box on the way down
     blind = replace(FAST, trial=replace(FAST.trial, clearance=False))
@@ -64,6 +67,23 @@ def test_an_object_without_depth_is_still_grasped_and_bare_table_is_refused():
     finally:
         kin.close()
         scene.close()
+
+
+def test_a_rectangle_wider_than_the_hand_and_the_labels_margins_is_refused_before_the_depth_map():
+    class Looked(Exception):
+        pass
+
+    def look(config):
+        raise Looked
+
+    robot = type("R", (), {"config": FAST.robot})()
+    scene = type("S", (), {"robot": robot, "clearance_points": staticmethod(look)})()
+    widest = FAST.robot.max_opening + FAST.trial.width_allowance
+    assert abs(widest - 0.104) < 1e-9  # 8 cm and the labeller's 12 mm on each side
+    T_, opening, why = T.clear_pose(scene, np.eye(4), widest + 0.001, FAST.trial, None)
+    assert T_ is None and opening == 0.0 and "105 mm wide" in why
+    with pytest.raises(Looked):  # within the limit, the depth map decides
+        T.clear_pose(scene, np.eye(4), widest - 0.001, FAST.trial, None)
 
 
 def test_same_seed_twice_gives_identical_outcomes():

@@ -46,6 +46,7 @@ from ..detectors import create, names
 from ..frame import Frame
 from . import ik as ikmod
 from ._pybullet import p, quiet_native_stdout
+from .labelling import CandidateConfig
 from .render import Lighting, SensorModel
 from .robot import (
     CameraConfig,
@@ -109,7 +110,11 @@ class TrialConfig:
     above the table are left out (the table itself is kept off by ``min_tcp_height``; the sensor's noise and
     quantisation put its points up to about 4 mm above it). Where the sensor returned no depth between the pads (a
     dark object), the object's top is unknown: the grasp is checked on the fingers' paths alone rather than
-    refused as empty (the hand cannot know how tall such an object is, and may meet a tall one).
+    refused as empty (the hand cannot know how tall such an object is, and may meet a tall one). A rectangle wider
+    than the hand's largest opening plus ``width_allowance`` asks for a grasp the hand cannot make and is not
+    clear either: the dataset's labeller spans an object plus ``CandidateConfig.margin`` on each side, so no
+    label is wider than 8 cm + 2 × 12 mm, while a detector's size prior can reach beyond it (a martini glass's rim,
+    a dark container seen only in colour). That limit comes from the labeller's rule, not from a measurement.
 
     All of it was chosen on the labelled scenes of the dataset's *training* objects with the oracle (135 trials,
     10 per category), not on the reported trials (whose failures only showed where to look): 109 held with the
@@ -118,7 +123,8 @@ class TrialConfig:
     with the dark-object rule and 116 with the guarded approach (the sim-trained Jiang model on the same objects,
     140 trials: 111, 113, 118). Tried there and not adopted: keeping a tilted gripper's lowest corner 2 mm above
     the table by stopping the TCP short (oracle 110, Jiang 114: the fingers then close above what they should
-    hold), and a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121: no gain overall).
+    hold), and a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121: no gain overall). The width
+    limit changes nothing there (116 and 118, two Jiang trials trading places).
     """
 
     pregrasp: float = 0.10
@@ -146,6 +152,7 @@ class TrialConfig:
     lateral_margin: float = 0.0
     table_band: float = 0.005
     engagement: float = 0.01
+    width_allowance: float = 2 * CandidateConfig.margin
     opening_step: float = 0.01
     depth_filter: int = 5
     hole_fill: int = 7
@@ -738,6 +745,10 @@ def clear_pose(scene: Scene, T_grasp: np.ndarray, width: float, config: TrialCon
                kin: ikmod.Kinematics) -> tuple[np.ndarray | None, float, str]:
     """The grasp ``T_grasp`` (TCP, world) made clear of what the camera sees (:func:`grasplib.clearance.plan`):
     ``(T, opening, "")`` with the TCP moved back along the approach as far as needed, or ``(None, 0, reason)``."""
+    widest = scene.robot.config.max_opening + config.width_allowance
+    if width > widest:
+        return None, 0.0, (f"the rectangle is {width * 1000:.0f} mm wide, more than the hand's opening plus the "
+                           f"labels' margins ({widest * 1000:.0f} mm)")
     pts, table, area = scene.clearance_points(config)
     local = (pts - T_grasp[:3, 3]) @ T_grasp[:3, :3]
     profiles = [kin.gripper_profile(o).inflated(config.lateral_margin)
