@@ -124,7 +124,8 @@ class TrialConfig:
     140 trials: 111, 113, 118). Tried there and not adopted: keeping a tilted gripper's lowest corner 2 mm above
     the table by stopping the TCP short (oracle 110, Jiang 114: the fingers then close above what they should
     hold), and a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121: no gain overall). The width
-    limit changes nothing there (116 and 118, two Jiang trials trading places).
+    limit changes nothing there (116 and 118, two Jiang trials trading places); looking through all 100 of the
+    Jiang detector's rectangles instead of its best 10 turns its 2 refusals there into 1 hold and 1 miss (119).
     """
 
     pregrasp: float = 0.10
@@ -147,7 +148,7 @@ class TrialConfig:
     calibration_error: float = 0.0
     open_to: str = "max"
     clearance: bool = True
-    clearance_candidates: int = 10
+    clearance_candidates: int = 100
     clearance_margin: float = 0.002
     lateral_margin: float = 0.0
     table_band: float = 0.005
