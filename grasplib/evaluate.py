@@ -35,6 +35,7 @@ from .cli import UserError
 from .frame import Frame
 
 POINT_THRESHOLD_PX = 20.0
+TOP_K = (1, 3, 5, 10)
 METRIC_PROTOCOL = {
     "point": "top-1 centre within {t:g} px of some positive label's centre (Saxena's point metric)",
     "rectangle": "top-1 angle error <= 30 deg and |G ∩ G*|/|G| >= 0.5 for some positive (Jiang 2011 §VI)",
@@ -92,13 +93,17 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
     Returns
     -------
     dict with ``accuracy`` ``{point, rectangle, cornell}`` (fractions, ``None`` when nothing was evaluated),
-    ``correct`` (counts), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
+    ``correct`` (counts), ``top_k`` ``{rectangle, cornell}`` → ``{k: fraction}`` for ``k`` in :data:`TOP_K` (an
+    image counts when one of the detector's ``k`` best rectangles is correct: how much a better ranking of the
+    same rectangles could gain), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
     ``metrics`` (the protocol of each metric) and, if ``per_image``, ``per_image`` ``[{image_id, point,
-    rectangle, cornell}]``.
+    rectangle, cornell, rectangle_rank, cornell_rank}]``, a rank being the 0-based position of the first correct
+    rectangle (``None``: none of them is).
     """
     skipped: Counter = Counter()
     correct: Counter = Counter({"point": 0, "rectangle": 0, "cornell": 0})
     rows, evaluated, none = [], 0, 0
+    ranks: dict[str, list] = {"rectangle": [], "cornell": []}
     for f in frames:
         if len(f.positives) == 0:
             skipped["no positive label"] += 1
@@ -114,22 +119,30 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
         evaluated += 1
         if len(d) == 0:
             none += 1
-            ok = {"point": False, "rectangle": False, "cornell": False}
-        else:
-            best = d.best
-            ok = {"point": metrics.point_metric(best, f.positives, point_threshold),
-                  "rectangle": metrics.rectangle_metric(best, f.positives),
-                  "cornell": metrics.cornell_metric(best, f.positives)}
+        rank = {"rectangle": _first_correct(d.corners, f.positives, metrics.rectangle_metric),
+                "cornell": _first_correct(d.corners, f.positives, metrics.cornell_metric)}
+        ok = {"point": len(d) > 0 and metrics.point_metric(d.best, f.positives, point_threshold),
+              "rectangle": rank["rectangle"] == 0, "cornell": rank["cornell"] == 0}
         correct.update({k: int(v) for k, v in ok.items()})
+        for k, r in rank.items():
+            ranks[k].append(r)
         if per_image:
-            rows.append({"image_id": f.meta.get("image_id"), **ok})
+            rows.append({"image_id": f.meta.get("image_id"), **ok,
+                         "rectangle_rank": rank["rectangle"], "cornell_rank": rank["cornell"]})
     acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in ("point", "rectangle", "cornell")}
-    out = {"accuracy": acc, "correct": dict(sorted(correct.items())), "images_evaluated": evaluated,
+    top_k = {m: {str(k): (round(sum(r is not None and r < k for r in rs) / evaluated, 4) if evaluated else None)
+                 for k in TOP_K} for m, rs in ranks.items()}
+    out = {"accuracy": acc, "correct": dict(sorted(correct.items())), "top_k": top_k, "images_evaluated": evaluated,
            "images_skipped": dict(sorted(skipped.items())), "no_detection": none,
            "metrics": {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}}
     if per_image:
         out["per_image"] = rows
     return out
+
+
+def _first_correct(corners: np.ndarray, positives: np.ndarray, metric) -> int | None:
+    """The 0-based rank of the first of the ranked ``corners`` ``(N, 4, 2)`` that ``metric`` accepts, else ``None``."""
+    return next((i for i, c in enumerate(corners) if metric(c, positives)), None)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

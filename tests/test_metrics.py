@@ -95,3 +95,33 @@ def test_wilson_interval_brackets_the_rate():
     lo, hi = M.wilson_interval(87, 100)
     assert lo < 0.87 < hi and 0.78 < lo and hi < 0.93
     assert M.wilson_interval(0, 0) == (0.0, 1.0)
+
+
+def test_evaluation_counts_the_rank_of_the_first_correct_rectangle():
+    from grasplib import evaluate
+    from grasplib.camera import KINECT_V1
+    from grasplib.detectors import Detections
+    from grasplib.frame import Frame
+
+    label = R.centre_to_corners(np.array([[100.0, 100.0, 0.0, 40.0, 20.0]]))
+    wrong = R.centre_to_corners(np.array([[300.0, 200.0, 0.0, 40.0, 20.0]]))[0]
+    frame = Frame(np.zeros((480, 640, 3), np.uint8), None, KINECT_V1, positives=label, meta={"image_id": 7})
+
+    class Ranked:  # a detector whose third rectangle is the label
+        def __init__(self, k):
+            self.k = k
+
+        def detect(self, f):
+            corners = np.stack([wrong] * self.k + [label[0]] + [wrong])
+            return Detections(corners, -np.arange(len(corners), dtype=float))
+
+    res = evaluate.evaluate_frames(Ranked(2), [frame], per_image=True)
+    assert res["accuracy"]["rectangle"] == 0.0 and res["accuracy"]["cornell"] == 0.0
+    assert res["top_k"]["rectangle"] == {"1": 0.0, "3": 1.0, "5": 1.0, "10": 1.0}
+    assert res["per_image"][0]["rectangle_rank"] == 2 and res["per_image"][0]["cornell_rank"] == 2
+    top = evaluate.evaluate_frames(Ranked(0), [frame], per_image=True)
+    assert top["accuracy"]["rectangle"] == 1.0 and top["top_k"]["cornell"]["1"] == 1.0
+    none = evaluate.evaluate_frames(type("Empty", (), {"detect": lambda self, f: Detections(
+        np.zeros((0, 4, 2)), np.zeros(0))})(), [frame], per_image=True)
+    assert none["no_detection"] == 1 and none["per_image"][0]["rectangle_rank"] is None
+    assert none["top_k"]["rectangle"]["10"] == 0.0
