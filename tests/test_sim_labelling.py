@@ -71,17 +71,23 @@ def test_box_is_grasped_across_its_narrow_side_only(scene):
 
 
 def test_same_seed_same_outcomes_across_worlds(scene):
-    world, bodies, camera, ideal, ids = scene
-    cands = [{"rect": rect_across(scene, False, WIDTH + 0.02)}, {"rect": rect_across(scene, False, WIDTH + 0.004)}]
-    a = [lab.Labeller(world, bodies, camera, ideal).label(c, seed=7, index=i, tries=3) for i, c in enumerate(cands)]
+    # two fresh worlds with one hand each, as the build has (the module's world holds other tests' hands)
+    world, bodies, camera, ideal, ids = box_scene()
+    cands = [{"rect": rect_across(scene, False, WIDTH + w)} for w in (0.02, 0.004)]
+    cands.append({"rect": rect_across(scene, True, LENGTH + 0.02)})  # wider than the hand opens: fails
+    labeller = lab.Labeller(world, bodies, camera, ideal)  # one hand per world, as the build has
+    a = [labeller.label(c, seed=7, index=i, tries=3) for i, c in enumerate(cands)]
     world2, bodies2, camera2, ideal2, _ = box_scene()
     try:
         assert np.array_equal(ideal2, ideal)
-        b = [lab.Labeller(world2, bodies2, camera2, ideal2).label(c, seed=7, index=i, tries=3)
+        labeller2 = lab.Labeller(world2, bodies2, camera2, ideal2)
+        b = [labeller2.label(c, seed=7, index=len(cands) - 1 - i, tries=3)
              for i, c in enumerate(reversed(cands))][::-1]
     finally:
+        world.close()
         world2.close()
     assert a == b  # also independent of the order the candidates are tried in
+    assert len({tuple(r["outcomes"]) for r in a}) > 1  # not all alike: the candidates differ
 
 
 def test_antipodal_candidates_span_the_graspable_side(scene):
