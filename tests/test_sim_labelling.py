@@ -75,7 +75,7 @@ def test_same_seed_same_outcomes_across_worlds(scene):
     world, bodies, camera, ideal, ids = box_scene()
     cands = [{"rect": rect_across(scene, False, WIDTH + w)} for w in (0.02, 0.004)]
     cands.append({"rect": rect_across(scene, True, LENGTH + 0.02)})  # wider than the hand opens: fails
-    labeller = lab.Labeller(world, bodies, camera, ideal)  # one hand per world, as the build has
+    labeller = lab.Labeller(world, bodies, camera, ideal)
     a = [labeller.label(c, seed=7, index=i, tries=3) for i, c in enumerate(cands)]
     world2, bodies2, camera2, ideal2, _ = box_scene()
     try:
