@@ -70,22 +70,21 @@ def test_box_is_grasped_across_its_narrow_side_only(scene):
     assert full["grade"] >= 1 and len(full["outcomes"]) == lab.TrialConfig().max_tries
 
 
-def test_same_seed_same_outcomes_across_worlds(scene):
+def test_same_seed_same_outcomes_across_worlds():
     # two fresh worlds with one hand each, as the build has (the module's world holds other tests' hands)
-    world, bodies, camera, ideal, ids = box_scene()
-    cands = [{"rect": rect_across(scene, False, WIDTH + w)} for w in (0.02, 0.004)]
-    cands.append({"rect": rect_across(scene, True, LENGTH + 0.02)})  # wider than the hand opens: fails
-    labeller = lab.Labeller(world, bodies, camera, ideal)
-    a = [labeller.label(c, seed=7, index=i, tries=3) for i, c in enumerate(cands)]
-    world2, bodies2, camera2, ideal2, _ = box_scene()
+    first, second = box_scene(), box_scene()
     try:
-        assert np.array_equal(ideal2, ideal)
-        labeller2 = lab.Labeller(world2, bodies2, camera2, ideal2)
+        assert np.array_equal(first[3], second[3])
+        cands = [{"rect": rect_across(first, False, WIDTH + w)} for w in (0.02, 0.004)]
+        cands.append({"rect": rect_across(first, True, LENGTH + 0.02)})  # wider than the hand opens: fails
+        labeller = lab.Labeller(*first[:4])
+        a = [labeller.label(c, seed=7, index=i, tries=3) for i, c in enumerate(cands)]
+        labeller2 = lab.Labeller(*second[:4])
         b = [labeller2.label(c, seed=7, index=len(cands) - 1 - i, tries=3)
              for i, c in enumerate(reversed(cands))][::-1]
     finally:
-        world.close()
-        world2.close()
+        first[0].close()
+        second[0].close()
     assert a == b  # also independent of the order the candidates are tried in
     assert len({tuple(r["outcomes"]) for r in a}) > 1  # not all alike: the candidates differ
 
