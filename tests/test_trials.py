@@ -140,6 +140,39 @@ def test_an_approach_stopped_short_is_judged_by_how_close_it_got(monkeypatch):
     assert not o.reached and o.failure == "timeout" and "grasp pose missed by" in o.detail, o
 
 
+def test_an_approach_stopped_by_a_touch_closes_there_only_when_it_is_at_the_grasp(monkeypatch):
+    # stop_on_contact: a touch on the object ends the approach like the table does. At the end of the last step
+    # the hand is at the grasp, so it closes and holds; at the first step it is 10 cm short and the touch fails the
+    # reaching. Without stop_on_contact the same touch at the grasp fails it too
+    real = T._Run.move
+    touch = "collision: robot touched body 2 with 2.0 N"
+
+    def touched_at(k):
+        calls = []
+
+        def move(self, q_goal, watch=None, speed=None):
+            if self.stage != "approach":
+                return real(self, q_goal, watch, speed)
+            calls.append(1)
+            res = real(self, q_goal, watch, speed) if len(calls) != 1 or k != 1 else ""
+            return touch if len(calls) == k else res
+        return move
+
+    spec = T.SceneSpec((T.primitive("cube"),), seed=1)
+    n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
+    monkeypatch.setattr(T._Run, "move", touched_at(n_app))
+    o = T.run_trial(spec, "oracle", FAST)
+    assert (o.reached, o.held, o.failure) == (True, True, ""), o
+    strict = replace(FAST, trial=replace(FAST.trial, stop_on_contact=False))
+    monkeypatch.setattr(T._Run, "move", touched_at(n_app))
+    o = T.run_trial(spec, "oracle", strict)
+    assert (o.reached, o.failure, o.detail) == (False, "collision_on_approach", "approach: " + touch), o
+    monkeypatch.setattr(T._Run, "move", touched_at(1))
+    o = T.run_trial(spec, "oracle", FAST)
+    assert not o.reached and o.failure == "collision_on_approach", o
+    assert o.detail.startswith("approach: " + touch + ", grasp pose missed by 10"), o
+
+
 def test_unreachable_grasp_is_reported():
     far = replace(T.Setup(), robot=replace(T.Setup().robot, base_position=(-1.6, 0.0, 0.0)),
                   trial=FAST.trial)

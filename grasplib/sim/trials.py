@@ -9,8 +9,10 @@ lift 20 cm → hold 30 simulated seconds. As Jiang's Table II (footnote 3) a tri
 
 * **prediction correct** — the rectangle metric (:func:`grasplib.metrics.rectangle_metric`) of the executed
   rectangle (the detector's best, or the first clear one after it) against the scene's labels;
-* **reaching success** — the arm reaches the grasp pose without touching the object first (no contact with a
-  normal force above :attr:`TrialConfig.contact_force` before the fingers close);
+* **reaching success** — the arm reaches the grasp pose without hitting the object first: no contact with a
+  normal force above :attr:`TrialConfig.contact_force` on the way to the pregrasp, and on the straight approach
+  none that stops the hand farther than ``reach_position_tol`` from the grasp pose (the approach is a guarded move,
+  :attr:`TrialConfig.stop_on_contact`);
 * **grasp-and-hold success** — the object is lifted and still held after the hold.
 
 and the reason of any failure (:data:`FAILURES`); a trial never raises for a physical outcome. The arm is driven by
@@ -87,7 +89,11 @@ class TrialConfig:
     held means the object is above its start by at least this fraction of ``lift``; ``check_every`` steps
     between hold checks; ``blowup_speed`` m/s; ``settle_time`` s before imaging; ``move_timeout`` s extra for a
     motion to converge (the straight approach is a guarded move: stopped by something it does not watch, such
-    as the table under a tilted pad's edge, it ends there, and ``reach_position_tol`` decides); ``ik_method``
+    as the table under a tilted pad's edge, it ends there, and ``reach_position_tol`` decides); ``stop_on_contact``
+    — the straight approach also stops where the robot first touches an object above ``contact_force``, and the
+    fingers close there if that is within ``reach_position_tol`` of the grasp pose (a pad landing on a lid's rim
+    in the last millimetres); farther out, or on the way to the pregrasp, the touch fails the reaching
+    (``False``: any such touch fails it, the behaviour before); ``ik_method``
     ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
     the believed camera pose (Jiang: 3 mm; 0 = perfect calibration); ``open_to`` ``"max"`` — the widest
     opening the grasp may use is the gripper's full opening (the clearance check below may narrow it) — or
@@ -126,6 +132,10 @@ class TrialConfig:
     hold), and a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121: no gain overall). The width
     limit changes nothing there (116 and 118, two Jiang trials trading places); looking through all 100 of the
     Jiang detector's rectangles instead of its best 10 turns its 2 refusals there into 1 hold and 1 miss (119).
+    Stopping the approach on contact: oracle 116 → 121, Jiang 119 → 121; most of the touches it lets through were
+    fingertips pressing on the object at 2–6 N in the last few millimetres, most of them on the lids. Judging a
+    touch only above 10 N or 20 N instead (libfranka's example collision thresholds are 20 N) gave 120 / 120 and
+    122 / 123, but lets the hand push on the object with that force, which is hitting it.
     """
 
     pregrasp: float = 0.10
@@ -157,6 +167,7 @@ class TrialConfig:
     opening_step: float = 0.01
     depth_filter: int = 5
     hole_fill: int = 7
+    stop_on_contact: bool = True
 
     def __post_init__(self):
         if self.open_to not in ("rectangle", "max"):
@@ -841,16 +852,17 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         scene.robot.command_gripper(opening)
         res = run.move(qs[0], watch=run.bodies)
         # 2. straight approach along the approach vector, a guarded move: where something the robot does not
-        # watch stops it (the table under a tilted pad's edge), the approach ends there and the reach check below
-        # decides whether that is close enough to the grasp
+        # watch stops it (the table under a tilted pad's edge), or it touches an object (stop_on_contact), the
+        # approach ends there and the reach check below decides whether that is close enough to the grasp
+        touched = ""
         if not res:
             run.stage = "approach"
             for q in qs[1:]:
                 res = run.move(q, watch=run.bodies, speed=0.25)
-                if res.startswith("timeout"):
-                    res = ""
-                    break
-                if res:
+                stopped = res.startswith("timeout") or (config.stop_on_contact and res.startswith("collision"))
+                if stopped:
+                    touched, res = (res if res.startswith("collision") else ""), ""
+                if stopped or res:
                     break
         if res:
             out.update(failure="collision_on_approach" if res.startswith("collision") else "timeout",
@@ -860,7 +872,9 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
         pe = float(np.linalg.norm(T_now[:3, 3] - T_grasp[:3, 3]))
         oe = float(np.linalg.norm(ikmod.rotation_error(T_grasp[:3, :3], T_now[:3, :3])))
         if pe > config.reach_position_tol or oe > config.reach_orientation_tol:
-            out.update(failure="timeout", detail=f"grasp pose missed by {pe * 1000:.1f} mm, {np.degrees(oe):.1f} deg")
+            missed = f"grasp pose missed by {pe * 1000:.1f} mm, {np.degrees(oe):.1f} deg"
+            out.update(failure="collision_on_approach" if touched else "timeout",
+                       detail=f"approach: {touched}, {missed}" if touched else missed)
             return out
         out["reached"] = True
         # 3. close
