@@ -113,29 +113,35 @@ def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
     assert r["failure"] == "physics_blowup" and not r["held"]
 
 
+TIMEOUT = "timeout: joint error 0.004 rad after 1.5 s"
+REAL_MOVE = T._Run.move  # captured before any test patches it
+
+
+def approach_ends_at(k, result, moved):
+    """A stand-in for ``_Run.move`` whose ``k``-th straight-approach step returns ``result`` (a stop) after moving
+    there (``moved``) or without moving; every other motion is the real one. Fresh for each trial."""
+    real = REAL_MOVE
+    calls = []
+
+    def move(self, q_goal, watch=None, speed=None):
+        if self.stage != "approach":
+            return real(self, q_goal, watch, speed)
+        calls.append(1)
+        res = real(self, q_goal, watch, speed) if moved or len(calls) != k else ""
+        return result if len(calls) == k else res
+    return move
+
+
 def test_an_approach_stopped_short_is_judged_by_how_close_it_got(monkeypatch):
     # the approach is a guarded move: something the robot does not watch (the table under a tilted pad) stops it,
     # and the reach check decides. Stopped at the very end of its last step, it closes and holds; stopped before
     # its first step, it is 10 cm short of the grasp and fails with the distance
-    real = T._Run.move
-
-    def stopped_at(k, moved):
-        calls = []
-
-        def move(self, q_goal, watch=None, speed=None):
-            if self.stage != "approach":
-                return real(self, q_goal, watch, speed)
-            calls.append(1)
-            res = real(self, q_goal, watch, speed) if moved or len(calls) != k else ""
-            return "timeout: joint error 0.004 rad after 1.5 s" if len(calls) == k else res
-        return move
-
     spec = T.SceneSpec((T.primitive("cube"),), seed=1)
     n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
-    monkeypatch.setattr(T._Run, "move", stopped_at(n_app, moved=True))
+    monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, TIMEOUT, moved=True))
     o = T.run_trial(spec, "oracle", FAST)
     assert (o.reached, o.held, o.failure) == (True, True, ""), o
-    monkeypatch.setattr(T._Run, "move", stopped_at(1, moved=False))
+    monkeypatch.setattr(T._Run, "move", approach_ends_at(1, TIMEOUT, moved=False))
     o = T.run_trial(spec, "oracle", FAST)
     assert not o.reached and o.failure == "timeout" and "grasp pose missed by" in o.detail, o
 
@@ -144,30 +150,17 @@ def test_an_approach_stopped_by_a_touch_closes_there_only_when_it_is_at_the_gras
     # stop_on_contact: a touch on the object ends the approach like the table does. At the end of the last step
     # the hand is at the grasp, so it closes and holds; at the first step it is 10 cm short and the touch fails the
     # reaching. Without stop_on_contact the same touch at the grasp fails it too
-    real = T._Run.move
     touch = "collision: robot touched body 2 with 2.0 N"
-
-    def touched_at(k):
-        calls = []
-
-        def move(self, q_goal, watch=None, speed=None):
-            if self.stage != "approach":
-                return real(self, q_goal, watch, speed)
-            calls.append(1)
-            res = real(self, q_goal, watch, speed) if len(calls) != 1 or k != 1 else ""
-            return touch if len(calls) == k else res
-        return move
-
     spec = T.SceneSpec((T.primitive("cube"),), seed=1)
     n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
-    monkeypatch.setattr(T._Run, "move", touched_at(n_app))
+    monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, touch, moved=True))
     o = T.run_trial(spec, "oracle", FAST)
     assert (o.reached, o.held, o.failure) == (True, True, ""), o
     strict = replace(FAST, trial=replace(FAST.trial, stop_on_contact=False))
-    monkeypatch.setattr(T._Run, "move", touched_at(n_app))
+    monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, touch, moved=True))
     o = T.run_trial(spec, "oracle", strict)
     assert (o.reached, o.failure, o.detail) == (False, "collision_on_approach", "approach: " + touch), o
-    monkeypatch.setattr(T._Run, "move", touched_at(1))
+    monkeypatch.setattr(T._Run, "move", approach_ends_at(1, touch, moved=False))
     o = T.run_trial(spec, "oracle", FAST)
     assert not o.reached and o.failure == "collision_on_approach", o
     assert o.detail.startswith("approach: " + touch + ", grasp pose missed by 10"), o

@@ -133,7 +133,7 @@ class TrialConfig:
     limit changes nothing there (116 and 118, two Jiang trials trading places); looking through all 100 of the
     Jiang detector's rectangles instead of its best 10 turns its 2 refusals there into 1 hold and 1 miss (119).
     Stopping the approach on contact: oracle 116 → 121, Jiang 119 → 121; most of the touches it lets through were
-    fingertips pressing on the object at 2–6 N in the last few millimetres, most of them on the lids. Judging a
+    fingertips pressing on the object at 2–6 N in the last few millimetres, on the lids above all. Judging a
     touch only above 10 N or 20 N instead (libfranka's example collision thresholds are 20 N) gave 120 / 120 and
     122 / 123, but lets the hand push on the object with that force, which is hitting it.
     """
@@ -859,10 +859,11 @@ def execute(scene: Scene, corners: np.ndarray, config: TrialConfig, kin: ikmod.K
             run.stage = "approach"
             for q in qs[1:]:
                 res = run.move(q, watch=run.bodies, speed=0.25)
-                stopped = res.startswith("timeout") or (config.stop_on_contact and res.startswith("collision"))
-                if stopped:
-                    touched, res = (res if res.startswith("collision") else ""), ""
-                if stopped or res:
+                touched = res if config.stop_on_contact and res.startswith("collision") else ""
+                if touched or res.startswith("timeout"):
+                    res = ""
+                    break
+                if res:
                     break
         if res:
             out.update(failure="collision_on_approach" if res.startswith("collision") else "timeout",
