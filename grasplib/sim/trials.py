@@ -81,7 +81,8 @@ class TrialConfig:
 
     ``pregrasp`` distance back along the approach (10 cm); ``lift`` height (20 cm); ``hold`` seconds held after
     the lift (30 s, Jiang footnote 3); ``grasp_depth`` how far past the seen surface the TCP goes along the
-    approach; ``min_tcp_height`` lowest TCP height above the table (keeps the fingertips off it);
+    approach; ``min_tcp_height`` lowest TCP height above the table (9 mm: the Panda's fingertips, 7.2 mm beyond
+    the TCP, stop 1.8 mm above it, low enough to pinch an object a few millimetres thick);
     ``contact_force`` N — a contact with an object above this normal force before closing fails the reaching;
     ``reach_position_tol`` m / ``reach_orientation_tol`` rad — how close to the grasp pose counts as reached;
     ``approach_step`` m between Cartesian waypoints of the straight approach and lift; ``close_time`` s to close
@@ -129,20 +130,25 @@ class TrialConfig:
     with the dark-object rule and 116 with the guarded approach (the sim-trained Jiang model on the same objects,
     140 trials: 111, 113, 118). Tried there and not adopted: keeping a tilted gripper's lowest corner 2 mm above
     the table by stopping the TCP short (oracle 110, Jiang 114: the fingers then close above what they should
-    hold), and a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121: no gain overall). The width
-    limit changes nothing there (116 and 118, two Jiang trials trading places); looking through all 100 of the
-    Jiang detector's rectangles instead of its best 10 turns its 2 refusals there into 1 hold and 1 miss (119).
+    hold), and, before the stop on contact, a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121:
+    no gain overall). The width limit changes nothing there (116 and 118, two Jiang trials trading places);
+    looking through all 100 of the Jiang detector's rectangles instead of its best 10 turns its 2 refusals there
+    into 1 hold and 1 miss (119).
     Stopping the approach on contact: oracle 116 → 121, Jiang 119 → 121; most of the touches it lets through were
     fingertips pressing on the object at 2–6 N in the last few millimetres, on the lids above all. Judging a
     touch only above 10 N or 20 N instead (libfranka's example collision thresholds are 20 N) gave 120 / 120 and
-    122 / 123, but lets the hand push on the object with that force, which is hitting it.
+    122 / 123, but lets the hand push on the object with that force, which is hitting it. Then the TCP's floor,
+    once more, with the stop on contact: 12 mm (fingertips 4.8 mm above the table, the labeller's 4 mm plus a
+    margin) 121 / 121, 10 mm 118 / 124, 9 mm 122 / 125, 8 mm 121 / 123; 9 mm it is. The trials it changes there
+    are all on flat objects (markers, brushes, random shapes): 7 misses become holds and 2 holds misses. It was
+    aimed at the novel spoons (8 mm tall, handles 5 mm), which the training objects have nothing like.
     """
 
     pregrasp: float = 0.10
     lift: float = 0.20
     hold: float = 30.0
     grasp_depth: float = 0.02
-    min_tcp_height: float = 0.012
+    min_tcp_height: float = 0.009
     contact_force: float = 1.0
     reach_position_tol: float = 0.01
     reach_orientation_tol: float = np.radians(5.0)
