@@ -166,6 +166,19 @@ def test_an_approach_stopped_by_a_touch_closes_there_only_when_it_is_at_the_gras
     assert o.detail.startswith("approach: " + touch + ", grasp pose missed by 10"), o
 
 
+def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
+    # a 6 mm bar (a spoon's handle): with the TCP's floor at 9 mm the fingertips close 1.8 mm above the table,
+    # across the bar's whole height; at 12 mm they would close 4.8 mm above it, on its top edge, and miss
+    bar = T.Primitive("thin bar", "bar", "box", (0.03, 0.12, 0.006), 0.03, 0.9, (0.2, 0.6, 0.3, 1.0))
+    high = replace(FAST, trial=replace(FAST.trial, min_tcp_height=0.012))
+    for seed in (0, 1):
+        spec = T.SceneSpec((bar,), seed=seed)
+        o = T.run_trial(spec, "oracle", FAST)
+        assert (o.reached, o.held, o.failure) == (True, True, ""), o
+        o = T.run_trial(spec, "oracle", high)
+        assert (o.reached, o.held, o.failure) == (True, False, "missed"), o
+
+
 def test_unreachable_grasp_is_reported():
     far = replace(T.Setup(), robot=replace(T.Setup().robot, base_position=(-1.6, 0.0, 0.0)),
                   trial=FAST.trial)
