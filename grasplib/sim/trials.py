@@ -100,7 +100,7 @@ class TrialConfig:
     opening the grasp may use is the gripper's full opening (the clearance check below may narrow it) — or
     ``"rectangle"``, the rectangle's opening width and nothing else (Jiang §III reads the rectangle's width as the
     gripper's opening, and the dataset's box gripper was labelled so). ``"max"`` is the default because it is
-    measured better with the Panda: on the 170 novel-object trials, ``"rectangle"`` holds 75.3% against 79.4% for
+    measured better with the Panda: on the 170 novel-object trials, ``"rectangle"`` holds 75.9% against 79.4% for
     the sim-trained Jiang model and 35.3% against 68.2% for centroid-axis, whose rectangles are often narrower
     than the object (before the clearance check, and with the model before mining by Jiang's metric: 54.1%
     against 61.8% and 47.6% against 52.3%).
