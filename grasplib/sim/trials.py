@@ -100,10 +100,8 @@ class TrialConfig:
     opening the grasp may use is the gripper's full opening (the clearance check below may narrow it) — or
     ``"rectangle"``, the rectangle's opening width and nothing else (Jiang §III reads the rectangle's width as the
     gripper's opening, and the dataset's box gripper was labelled so). ``"max"`` is the default because it is
-    measured better with the Panda: on the 170 novel-object trials, ``"rectangle"`` holds 75.9% against 79.4% for
-    the sim-trained Jiang model and 35.3% against 68.2% for centroid-axis, whose rectangles are often narrower
-    than the object (before the clearance check, and with the model before mining by Jiang's metric: 54.1%
-    against 61.8% and 47.6% against 52.3%).
+    measured better with the Panda, above all for detectors whose rectangles are narrower than the object
+    (notebook 05, "How far the fingers open").
 
     ``clearance`` — check each grasp against the depth map before moving (:mod:`grasplib.clearance`, on the
     believed camera's points, :meth:`Scene.cloud`): the opening (``"max"``: from fully open down in
@@ -123,25 +121,10 @@ class TrialConfig:
     label is wider than 8 cm + 2 × 12 mm, while a detector's size prior can reach beyond it (a martini glass's rim,
     a dark container seen only in colour). That limit comes from the labeller's rule, not from a measurement.
 
-    All of it was chosen on the labelled scenes of the dataset's *training* objects with the oracle (135 trials,
-    10 per category), not on the reported trials (whose failures only showed where to look): 109 held with the
-    hole filling, ``lateral_margin = 0`` and ``table_band``, against 100 without the hole filling, 108 without
-    the table band, 97 with a 2 mm lateral margin, 105 with a 5 mm engagement and 88 without the check; then 113
-    with the dark-object rule and 116 with the guarded approach (the sim-trained Jiang model on the same objects,
-    140 trials: 111, 113, 118). Tried there and not adopted: keeping a tilted gripper's lowest corner 2 mm above
-    the table by stopping the TCP short (oracle 110, Jiang 114: the fingers then close above what they should
-    hold), and, before the stop on contact, a 10 mm ``min_tcp_height`` instead of 12 mm (oracle 113, Jiang 121:
-    no gain overall). The width limit changes nothing there (116 and 118, two Jiang trials trading places);
-    looking through all 100 of the Jiang detector's rectangles instead of its best 10 turns its 2 refusals there
-    into 1 hold and 1 miss (119).
-    Stopping the approach on contact: oracle 116 → 121, Jiang 119 → 121; most of the touches it lets through were
-    fingertips pressing on the object at 2–6 N in the last few millimetres, on the lids above all. Judging a
-    touch only above 10 N or 20 N instead (libfranka's example collision thresholds are 20 N) gave 120 / 120 and
-    122 / 123, but lets the hand push on the object with that force, which is hitting it. Then the TCP's floor,
-    once more, with the stop on contact: 12 mm (fingertips 4.8 mm above the table, the labeller's 4 mm plus a
-    margin) 121 / 121, 10 mm 118 / 124, 9 mm 122 / 125, 8 mm 121 / 123; 9 mm it is. The trials it changes there
-    are all on flat objects (markers, brushes, random shapes): 7 misses become holds and 2 holds misses. It was
-    aimed at the novel spoons (8 mm tall, handles 5 mm), which the training objects have nothing like.
+    All of it was chosen on the labelled scenes of the dataset's *training* objects (the oracle's 135 trials and
+    the sim-trained Jiang model's 140), not on the reported trials, whose failures only showed where to look.
+    What each setting and each rejected alternative measured there is in one place: notebook 05's section
+    "Finger clearance on the depth map".
     """
 
     pregrasp: float = 0.10
