@@ -166,10 +166,14 @@ def test_an_approach_stopped_by_a_touch_closes_there_only_when_it_is_at_the_gras
     assert o.detail.startswith("approach: " + touch + ", grasp pose missed by 10"), o
 
 
+# a 5 mm bar, as thick as the novel spoons' handles
+THIN_BAR = T.Primitive("thin bar", "bar", "box", (0.03, 0.12, 0.005), 0.03, 0.9, (0.2, 0.6, 0.3, 1.0))
+
+
 def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
-    # a 6 mm bar (a spoon's handle): with the TCP's floor at 9 mm the fingertips close 1.8 mm above the table,
-    # across the bar's whole height; at 12 mm they would close 4.8 mm above it, on its top edge, and miss
-    bar = T.Primitive("thin bar", "bar", "box", (0.03, 0.12, 0.006), 0.03, 0.9, (0.2, 0.6, 0.3, 1.0))
+    # with the TCP's floor at 9 mm the fingertips close 1.8 mm above the table, across the bar's height; at 12 mm
+    # they would close 4.8 mm above it, on its top edge, and miss
+    bar = THIN_BAR
     high = replace(FAST, trial=replace(FAST.trial, min_tcp_height=0.012))
     for seed in (0, 1):
         spec = T.SceneSpec((bar,), seed=seed)
@@ -177,6 +181,41 @@ def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         o = T.run_trial(spec, "oracle", high)
         assert (o.reached, o.held, o.failure) == (True, False, "missed"), o
+
+
+def test_a_flat_object_seen_by_a_tilted_camera_is_pinched_with_the_closing_line_levelled():
+    # the bar seen by a camera 15° off vertical: the rectangle's closing line is tilted with it, so at the TCP's
+    # floor the lower fingertip would press on the table while the upper one passes above the bar
+    bar = THIN_BAR
+    tilted = replace(FAST, camera=replace(FAST.camera, eye=(0.19, 0.0, 0.70)))
+    untouched = replace(tilted, trial=replace(tilted.trial, level_closing=False))
+    for seed, failure in ((0, "missed"), (4, "timeout")):  # timeout: the lower fingertip stopped on the table
+        spec = T.SceneSpec((bar,), seed=seed)
+        o = T.run_trial(spec, "oracle", tilted)
+        assert (o.reached, o.held, o.failure) == (True, True, ""), o
+        assert T.run_trial(spec, "oracle", untouched).failure == failure
+
+
+def test_the_closing_line_is_levelled_only_at_the_tcps_floor():
+    scene = T.Scene.build(T.SceneSpec((T.primitive("small box"), T.primitive("lid")), seed=2), FAST)
+    try:
+        f, off = scene.frame, replace(FAST.trial, level_closing=False)
+        floored = turned = 0
+        for params in rect.corners_to_centre(f.positives):
+            T_level, w_level = T.grasp_pose_world(f, params, scene.camera, FAST.trial)
+            T_tilt, w_tilt = T.grasp_pose_world(f, params, scene.camera, off)
+            assert w_level == w_tilt
+            if T_tilt[2, 3] <= FAST.trial.min_tcp_height + 1e-9:  # the floor holds the TCP up: a flat object
+                assert abs(T_level[2, 1]) < 1e-9  # closing (the TCP's +y) level with the table
+                assert T_level[2, 3] == pytest.approx(FAST.trial.min_tcp_height)
+                assert np.degrees(np.arccos(T_level[:3, 2] @ T_tilt[:3, 2])) < 15  # the approach barely turns
+                floored += 1
+                turned += abs(T_tilt[2, 1]) > 0.02  # a closing line tilted by over a degree
+            else:
+                np.testing.assert_array_equal(T_level, T_tilt)
+        assert 0 < turned <= floored < len(f.positives)  # the lid's labels are at the floor, the box's are not
+    finally:
+        scene.close()
 
 
 def test_unreachable_grasp_is_reported():

@@ -94,7 +94,10 @@ class TrialConfig:
     — the straight approach also stops where the robot first touches an object above ``contact_force``, and the
     fingers close there if that is within ``reach_position_tol`` of the grasp pose (a pad landing on a lid's rim
     in the last millimetres); farther out, or on the way to the pregrasp, the touch fails the reaching
-    (``False``: any such touch fails it, the behaviour before); ``ik_method``
+    (``False``: any such touch fails it, the behaviour before); ``level_closing`` — a grasp whose TCP would go
+    below ``min_tcp_height`` (a flat object) has its closing line turned level with the table, so that both
+    fingertips close at the floor's height instead of the lower one pressing on the table while the upper one
+    passes above the object (the camera's tilt tilts the rectangle's closing line); ``ik_method``
     ``"jacobian"`` (Zhang §3.4) or ``"builtin"``; ``calibration_error`` m of
     the believed camera pose (Jiang: 3 mm; 0 = perfect calibration); ``open_to`` ``"max"`` — the widest
     opening the grasp may use is the gripper's full opening (the clearance check below may narrow it) — or
@@ -157,6 +160,7 @@ class TrialConfig:
     depth_filter: int = 5
     hole_fill: int = 7
     stop_on_contact: bool = True
+    level_closing: bool = True
 
     def __post_init__(self):
         if self.open_to not in ("rectangle", "max"):
@@ -715,15 +719,31 @@ def grasp_pose_world(frame: Frame, params: np.ndarray, camera: EyeToHandCamera,
 
     The pose of :func:`rectangle_to_pose` (camera frame) goes to the world through the believed extrinsics; the TCP
     goes ``grasp_depth`` past the seen surface along the approach, but no lower than ``min_tcp_height`` above the
-    table. Raises :class:`grasplib.camera.DepthMissingError` when the rectangle holds no depth.
+    table, with the closing line levelled there (``level_closing``). Raises
+    :class:`grasplib.camera.DepthMissingError` when the rectangle holds no depth.
     """
     pose = rectangle_to_pose(params, frame.depth, frame.K)
-    R = gripper_rotation(camera.rotation_to_world(pose.rotation))
-    pos = camera.to_world(pose.position) + R[:, 2] * config.grasp_depth
+    G = camera.rotation_to_world(pose.rotation)  # columns: closing, plates, approach
+    surface = camera.to_world(pose.position)
+    if config.level_closing and (surface + G[:, 2] * config.grasp_depth)[2] < config.min_tcp_height:
+        G = _levelled(G)
+    R = gripper_rotation(G)
+    pos = surface + R[:, 2] * config.grasp_depth
     pos[2] = max(pos[2], config.min_tcp_height)
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, pos
     return T, pose.width
+
+
+def _levelled(G: np.ndarray) -> np.ndarray:
+    """The grasp frame ``G`` (columns: closing, plates, approach; world) turned so that its closing line lies
+    level with the table and its approach stays as near the original as that allows. A grasp at the TCP's floor
+    with a tilted closing line has its lower fingertip on the table and its upper one above a flat object."""
+    c = G[:, 0] * np.array([1.0, 1.0, 0.0])
+    c /= np.linalg.norm(c)
+    a = G[:, 2] - c * (G[:, 2] @ c)
+    a /= np.linalg.norm(a)
+    return np.column_stack([c, np.cross(a, c), a])
 
 
 def _flip(T: np.ndarray) -> np.ndarray:
