@@ -173,10 +173,9 @@ THIN_BAR = T.Primitive("thin bar", "bar", "box", (0.03, 0.12, 0.005), 0.03, 0.9,
 def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
     # with the TCP's floor at 9 mm the fingertips close 1.8 mm above the table, across the bar's height; at 12 mm
     # they would close 4.8 mm above it, on its top edge, and miss
-    bar = THIN_BAR
     high = replace(FAST, trial=replace(FAST.trial, min_tcp_height=0.012))
     for seed in (0, 1):
-        spec = T.SceneSpec((bar,), seed=seed)
+        spec = T.SceneSpec((THIN_BAR,), seed=seed)
         o = T.run_trial(spec, "oracle", FAST)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         o = T.run_trial(spec, "oracle", high)
@@ -186,17 +185,18 @@ def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
 def test_a_flat_object_seen_by_a_tilted_camera_is_pinched_with_the_closing_line_levelled():
     # the bar seen by a camera 15° off vertical: the rectangle's closing line is tilted with it, so at the TCP's
     # floor the lower fingertip would press on the table while the upper one passes above the bar
-    bar = THIN_BAR
     tilted = replace(FAST, camera=replace(FAST.camera, eye=(0.19, 0.0, 0.70)))
     untouched = replace(tilted, trial=replace(tilted.trial, level_closing=False))
     for seed, failure in ((0, "missed"), (4, "timeout")):  # timeout: the lower fingertip stopped on the table
-        spec = T.SceneSpec((bar,), seed=seed)
+        spec = T.SceneSpec((THIN_BAR,), seed=seed)
         o = T.run_trial(spec, "oracle", tilted)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         assert T.run_trial(spec, "oracle", untouched).failure == failure
 
 
 def test_the_closing_line_is_levelled_only_at_the_tcps_floor():
+    G = np.column_stack([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # a vertical closing line: kept
+    np.testing.assert_array_equal(T._levelled(G), G)
     scene = T.Scene.build(T.SceneSpec((T.primitive("small box"), T.primitive("lid")), seed=2), FAST)
     try:
         f, off = scene.frame, replace(FAST.trial, level_closing=False)

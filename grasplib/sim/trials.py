@@ -738,8 +738,11 @@ def grasp_pose_world(frame: Frame, params: np.ndarray, camera: EyeToHandCamera,
 def _levelled(G: np.ndarray) -> np.ndarray:
     """The grasp frame ``G`` (columns: closing, plates, approach; world) turned so that its closing line lies
     level with the table and its approach stays as near the original as that allows. A grasp at the TCP's floor
-    with a tilted closing line has its lower fingertip on the table and its upper one above a flat object."""
+    with a tilted closing line has its lower fingertip on the table and its upper one above a flat object. A
+    vertical closing line (a camera looking along the table) has no level turn and is kept."""
     c = G[:, 0] * np.array([1.0, 1.0, 0.0])
+    if np.linalg.norm(c) < 1e-6:
+        return G
     c /= np.linalg.norm(c)
     a = G[:, 2] - c * (G[:, 2] @ c)
     a /= np.linalg.norm(a)
