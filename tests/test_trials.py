@@ -218,6 +218,17 @@ def test_the_closing_line_is_levelled_only_at_the_tcps_floor():
         scene.close()
 
 
+def test_the_dataset_share_of_graspable_scenes_counts_what_the_novel_trials_take():
+    share = T.dataset_graspable_share("test")
+    specs = T.novel_object_specs(10, 0)
+    assert len(specs) == 10 * len(share)  # every test category has dataset scenes, in the same sorted order
+    for i, (cat, (scenes, graspable)) in enumerate(share.items()):
+        assert 0 <= graspable <= scenes
+        taken = specs[10 * i:10 * (i + 1)]
+        assert sum(isinstance(q, T.DatasetScene) for q in taken) == min(10, graspable), cat
+        assert all(isinstance(q, T.CatalogueScene) for q in taken[min(10, graspable):])
+
+
 def test_unreachable_grasp_is_reported():
     far = replace(T.Setup(), robot=replace(T.Setup().robot, base_position=(-1.6, 0.0, 0.0)),
                   trial=FAST.trial)

@@ -1074,7 +1074,6 @@ def novel_object_specs(trials: int, seed: int, split: str = "test",
     categories in sorted order. Each category takes the labelled dataset scenes of that split that exist (sorted by
     name) first, then fresh unlabelled :class:`CatalogueScene` drops of the category's objects (cycling through
     them) to reach ``trials``."""
-    from . import dataset as ds
     from .objects import load_catalogue
 
     by_cat: dict[str, list[str]] = {}
@@ -1083,10 +1082,9 @@ def novel_object_specs(trials: int, seed: int, split: str = "test",
             by_cat.setdefault(o.category, []).append(o.id)
     labelled: dict[str, list[str]] = {}
     if use_dataset:
-        for f in sorted((ds.DEFAULT_OUT / "scenes").glob("single_*.json.gz")):
-            r = ds.decode(f)
-            if r["split"] == split and r.get("positives", 0) > 0 and len(r["objects"]) == 1:
-                labelled.setdefault(r["objects"][0]["category"], []).append(r["name"])
+        for cat, name, positives in _dataset_single_scenes(split):
+            if positives > 0:
+                labelled.setdefault(cat, []).append(name)
     out: list[DatasetScene | CatalogueScene] = []
     for i, (cat, ids) in enumerate(sorted(by_cat.items())):
         names_ = labelled.get(cat, [])[:trials]
@@ -1094,6 +1092,32 @@ def novel_object_specs(trials: int, seed: int, split: str = "test",
         out += [CatalogueScene((ids[k % len(ids)],), seed=seed * 100_000 + i * 1000 + k)
                 for k in range(len(names_), trials)]
     return out
+
+
+def _dataset_single_scenes(split: str) -> list[tuple[str, str, int]]:
+    """``(category, name, positives)`` of every single-object scene of ``split`` the dataset build made, in name
+    order (positives: physics-verified rectangles of grade ≥ 1)."""
+    from . import dataset as ds
+
+    out = []
+    for f in sorted((ds.DEFAULT_OUT / "scenes").glob("single_*.json.gz")):
+        r = ds.decode(f)
+        if r["split"] == split and len(r["objects"]) == 1:
+            out.append((r["objects"][0]["category"], r["name"], int(r.get("positives", 0))))
+    return out
+
+
+def dataset_graspable_share(split: str = "test") -> dict[str, tuple[int, int]]:
+    """Per category of ``split``: ``(scenes, graspable)``, the single-object scenes the dataset build made and how
+    many of them have at least one physics-verified grasp. The drops of :func:`novel_object_specs` are new scenes
+    of the same objects, so this share estimates how many of them can be grasped at all (by the labeller's free
+    gripper and its candidates: an estimate, not a bound on the arm)."""
+    out: dict[str, list[int]] = {}
+    for cat, _, positives in _dataset_single_scenes(split):
+        n = out.setdefault(cat, [0, 0])
+        n[0] += 1
+        n[1] += positives > 0
+    return {cat: (n[0], n[1]) for cat, n in sorted(out.items())}
 
 
 def summarise(outcomes: list[TrialOutcome]) -> dict:
