@@ -156,31 +156,8 @@ def _label_provisional(plan: BuildPlan, kind: str, index: int) -> dict:
     spec.meta["drop_failures"] = len(failures)
     frame, world, bodies = sc.render_frame(spec, catalogue)
     try:
-        camera, ideal = frame.meta["camera"], frame.meta["ideal_depth"]
-        per = ((plan.antipodal, plan.random, plan.near) if kind == "single"
-               else (plan.clutter_antipodal, plan.clutter_random, plan.clutter_near))
-        labeller = lab.Labeller(world, bodies, camera, ideal)
-        candidates: list[dict] = []
-        rounds = 0
-        pos = neg = 0
-        while rounds < plan.rounds:
-            rng = np.random.default_rng([spec.noise_seed, 101, rounds])
-            # later rounds sample only what is missing: antipodal pairs for positives, random rectangles and near
-            # misses for negatives
-            a, r, m = per
-            if rounds > 0:
-                a = a if pos < plan.min_positives else 0
-                r, m = (r, m) if neg < plan.min_negatives else (0, 0)
-            cconf = lab.CandidateConfig(antipodal_per_object=a, random_per_object=r, near_per_object=m)
-            new = lab.sample_candidates(ideal, frame.object_ids, frame.K, rng, cconf)
-            rounds += 1
-            for c in new:
-                c["round"] = rounds - 1
-                candidates.append(labeller.label(c, spec.noise_seed, len(candidates)))
-            pos = sum(c["grade"] >= 1 for c in candidates)
-            neg = sum(c["rate"] == 0 and len(c["outcomes"]) >= labeller.trial.max_tries for c in candidates)
-            if (pos >= plan.min_positives and neg >= plan.min_negatives) or not new:
-                break
+        labeller = lab.Labeller(world, bodies, frame.meta["camera"], frame.meta["ideal_depth"])
+        candidates, rounds = label_candidates(labeller, frame, spec.noise_seed, plan, kind)
         visible = [int((frame.object_ids == i + 1).sum()) for i in range(len(bodies))]
     finally:
         world.close()
@@ -192,6 +169,37 @@ def _label_provisional(plan: BuildPlan, kind: str, index: int) -> dict:
             "scene": spec.to_dict(), "candidates": candidates, "rounds": rounds,
             "trials": labeller.trials_run, "positives": pos, "negatives": neg, "meets_quota": ok,
             "config": lab.config_dict()}
+
+
+def label_candidates(labeller, frame, seed: int, plan: BuildPlan, kind: str = "single") -> tuple[list[dict], int]:
+    """Sample candidates on ``frame`` (its ``meta["ideal_depth"]``, ``object_ids`` and ``K``) and label each with
+    ``labeller``, in up to ``plan.rounds`` rounds until the scene meets the quota; Good grades stay provisional.
+    Returns the candidates (each with its ``round``) and the rounds run. Candidate draws come from
+    ``default_rng([seed, 101, round])`` and trial perturbations from ``seed``."""
+    from . import labelling as lab
+
+    per = ((plan.antipodal, plan.random, plan.near) if kind == "single"
+           else (plan.clutter_antipodal, plan.clutter_random, plan.clutter_near))
+    candidates: list[dict] = []
+    rounds = pos = neg = 0
+    while rounds < plan.rounds:
+        rng = np.random.default_rng([seed, 101, rounds])
+        # later rounds sample only what is missing: antipodal pairs for positives, random rectangles and near misses
+        # for negatives
+        a, r, m = per
+        if rounds > 0:
+            a = a if pos < plan.min_positives else 0
+            r, m = (r, m) if neg < plan.min_negatives else (0, 0)
+        cconf = lab.CandidateConfig(antipodal_per_object=a, random_per_object=r, near_per_object=m)
+        new = lab.sample_candidates(frame.meta["ideal_depth"], frame.object_ids, frame.K, rng, cconf)
+        rounds += 1
+        for c in new:
+            c["round"] = rounds - 1
+            candidates.append(labeller.label(c, seed, len(candidates)))
+        pos, neg, ok = _quota(candidates, plan, labeller.trial.max_tries)
+        if ok or not new:
+            break
+    return candidates, rounds
 
 
 def encode(record: dict) -> bytes:
