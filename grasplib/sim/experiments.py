@@ -5,6 +5,10 @@ reads the reports, so it re-executes in the test budget while the trials themsel
 on this 2-core machine) do not. Reports are made one after another, or ``--jobs N`` at a time, and each is written
 in one piece when its run finishes. Reports that already exist are kept unless named with ``--force``, so an
 interrupted run resumes where it stopped (to remake everything resumably: delete the reports, then run).
+
+Before any novel-object report, the fresh drops among its scenes are labelled by physics
+(:mod:`grasplib.sim.drop_labels`, ``data/trials/drop_labels/``), once: made only where missing, never by
+``--force``, since they depend on the scenes and not on the detectors.
 """
 
 from __future__ import annotations
@@ -17,6 +21,8 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 from .. import paths
+from . import drop_labels
+from .trials import CatalogueScene, novel_object_specs
 
 OUT = paths.DATA / "trials"
 JIANG_REAL = ("--method", "jiang2011-two-step-rgbd", "--model", "data/models/jiang2011-two-step-rgbd.npz")
@@ -28,7 +34,8 @@ DETECTORS = {  # report name part → detector arguments
     "centroid-axis": ("--method", "centroid-axis"),
     "random-candidate": ("--method", "random-candidate"),
 }
-NOVEL = ("--objects", "test", "--trials", "10", "--seed", "0", "--rows")
+NOVEL_TRIALS, NOVEL_SEED = 10, 0
+NOVEL = ("--objects", "test", "--trials", str(NOVEL_TRIALS), "--seed", str(NOVEL_SEED), "--rows")
 
 
 def _primitives(trials: int = 10) -> tuple[str, ...]:
@@ -38,14 +45,12 @@ def _primitives(trials: int = 10) -> tuple[str, ...]:
 def _reports() -> dict[str, tuple[str, ...]]:
     r: dict[str, tuple[str, ...]] = {}
     for name, det in DETECTORS.items():
-        only = ("--labelled-only",) if name == "oracle" else ()  # the oracle needs physics labels
-        r[f"novel_{name}"] = det + NOVEL + only
+        r[f"novel_{name}"] = det + NOVEL
         r[f"primitives_{name}"] = det + _primitives()
     for name in ("jiang2011-two-step-rgbd-sim", "centroid-axis"):
         r[f"novel_{name}_open-rectangle"] = DETECTORS[name] + NOVEL + ("--open", "rectangle")
     for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis"):
-        only = ("--labelled-only",) if name == "oracle" else ()
-        r[f"novel_{name}_no-clearance"] = DETECTORS[name] + NOVEL + only + ("--no-clearance",)
+        r[f"novel_{name}_no-clearance"] = DETECTORS[name] + NOVEL + ("--no-clearance",)
     r["primitives_centroid-axis_calib3mm"] = (DETECTORS["centroid-axis"] + _primitives(3) +
                                               ("--calibration-error", "0.003"))
     r["primitives_oracle_builtin-ik"] = DETECTORS["oracle"] + _primitives(3) + ("--ik", "builtin")
@@ -95,11 +100,18 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"unknown report(s) {', '.join(unknown)}; `--list` shows them")
     names = args.names or list(REPORTS)
     if args.list:
+        drops = [q for q in novel_object_specs(NOVEL_TRIALS, NOVEL_SEED) if isinstance(q, CatalogueScene)]
+        made = sum(drop_labels.path(q).is_file() for q in drops)
+        print(f"drop labels (data/trials/drop_labels): {made} of {len(drops)} made")
         for n in names:
             state = "made" if (OUT / f"{n}.json").is_file() else "missing"
             print(f"{n:52s} {state:8s} {' '.join(command(n))}")
         return 0
     todo = [n for n in names if args.force or not (OUT / f"{n}.json").is_file()]
+    if any(n.startswith("novel_") for n in todo):
+        # the novel-object reports' fresh drops get their physics labels first (resumable, kept once made)
+        made = drop_labels.make_missing(novel_object_specs(NOVEL_TRIALS, NOVEL_SEED), args.jobs)
+        print(f"drop labels: {made['made']} made, {made['already_made']} already made", flush=True)
     print(f"{len(todo)} of {len(names)} reports to make, {max(1, args.jobs)} at a time", flush=True)
     failed = []
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:

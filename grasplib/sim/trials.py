@@ -21,7 +21,8 @@ its own fresh ``p.DIRECT`` world, so the same seed gives the same outcome.
 
 Scenes are the harness's own table-top scenes of :class:`Primitive` objects (boxes, cylinders) with *geometric*
 labels (the antipodal rectangles across each graspable side, :func:`primitive_labels`), and the novel objects of
-the simulated dataset (:func:`novel_object_specs`: its physics-labelled test scenes, then fresh drops).
+the simulated dataset (:func:`novel_object_specs`: its physics-labelled test scenes, then fresh drops, labelled
+by the same physics in the trial camera's frame once :mod:`grasplib.sim.drop_labels` has made their records).
 
 Command line: ``python -m grasplib trials --method NAME --objects primitives --trials N --seed S`` prints one JSON
 object (sorted keys): the rate of each stage, per-object rows and failure reasons.
@@ -46,6 +47,7 @@ from .. import rectangles as rect
 from ..camera import DepthMissingError, depth_to_points, rectangle_to_pose
 from ..detectors import create, names
 from ..frame import Frame
+from . import drop_labels
 from . import ik as ikmod
 from ._pybullet import p, quiet_native_stdout
 from .labelling import CandidateConfig
@@ -492,8 +494,9 @@ class Setup:
 @dataclass(frozen=True)
 class CatalogueScene:
     """A scene of catalogue objects (issue #3's :mod:`grasplib.sim.objects`): ``object_ids`` dropped and settled
-    by :func:`grasplib.sim.scene.sample_scene` from ``seed``, imaged by the trial's fixed camera. Catalogue scenes
-    carry no labels until the dataset's physics labels can be attached (``prediction_correct`` is then ``None``)."""
+    by :func:`grasplib.sim.scene.sample_scene` from ``seed``, imaged by the trial's fixed camera. Its physics labels are
+    attached from its :mod:`grasplib.sim.drop_labels` record when one has been made (``python -m grasplib
+    experiments`` makes them); without one the scene is unlabelled and ``prediction_correct`` is ``None``."""
 
     object_ids: tuple[str, ...]
     seed: int = 0
@@ -583,6 +586,8 @@ class Scene:
                                                  q))
         world.step(int(setup.trial.settle_time / world.dt))
         scene.reimage()
+        if isinstance(spec, CatalogueScene):
+            drop_labels.attach(scene, spec)
         return scene
 
     @classmethod
@@ -1210,7 +1215,12 @@ def run(args: argparse.Namespace) -> int:
     objects: tuple[Primitive, ...] = ()
     if args.objects == "test":
         if args.method == "oracle" and not args.labelled_only:
-            raise UserError("the oracle needs labelled scenes: add --labelled-only (dataset scenes only)")
+            missing = [q for q in novel_object_specs(args.trials, args.seed)
+                       if isinstance(q, CatalogueScene) and not drop_labels.path(q).is_file()]
+            if missing:
+                raise UserError(f"the oracle needs labelled scenes, and {len(missing)} drops have no physics labels "
+                                f"(first: {paths.relative(drop_labels.path(missing[0]))}): make them with `python "
+                                "-m grasplib experiments`, or add --labelled-only (dataset scenes only)")
         if args.clear:
             raise UserError("--clear runs on primitive scenes (use --objects primitives)")
     elif args.objects == "primitives":
@@ -1263,6 +1273,8 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
             report["labelled_dataset_scenes"] = sum(isinstance(q, DatasetScene) for q in specs)
             report["dataset_scenes"] = sorted(q.name for q in specs if isinstance(q, DatasetScene))
             report["unlabelled_catalogue_scenes"] = sum(isinstance(q, CatalogueScene) for q in specs)
+            report["labelled_drops"] = sum(isinstance(q, CatalogueScene) and drop_labels.path(q).is_file()
+                                           for q in specs)
         else:
             specs = single_object_specs(objects, args.trials, args.seed)
         outs, skipped = [], Counter()
