@@ -73,6 +73,12 @@ def test_a_drop_without_labels_is_unlabelled_and_stale_or_corrupt_labels_are_ref
     _write(dict(record, format=D.FORMAT + 1))
     with pytest.raises(ValueError, match="drop_2_obj027.json.gz: not a format-1 label record"):
         T.Scene.build(DROP, FAST)
+    _write({k: v for k, v in record.items() if k != "candidates"})
+    with pytest.raises(ValueError, match="drop_2_obj027.json.gz: label record without candidates"):
+        T.Scene.build(DROP, FAST)
+    _write(dict(record, scene=dict(state, objects=state["objects"] * 2)))
+    with pytest.raises(ValueError, match=r"drop_2_obj027\.json\.gz: stale drop labels \(made for 2 objects"):
+        T.Scene.build(DROP, FAST)
     D.path(DROP).write_bytes(b"not gzip")
     with pytest.raises(ValueError, match="drop_2_obj027.json.gz: not a readable drop-label file"):
         T.Scene.build(DROP, FAST)

@@ -41,3 +41,18 @@ def test_a_report_is_made_then_kept_and_a_failed_run_leaves_nothing(tiny, capsys
 def test_an_unknown_report_is_refused(tiny, capsys):
     assert main(["experiments", "nope"]) == 2
     assert "unknown report(s) nope" in capsys.readouterr().err
+
+
+def test_the_drops_are_labelled_before_a_novel_object_report_and_only_then(tiny, monkeypatch, capsys):
+    calls = []
+
+    def make_missing(specs, workers):
+        calls.append((len(specs), workers))
+        return {"drops": 87, "made": 0, "already_made": 87}
+
+    monkeypatch.setattr(E.drop_labels, "make_missing", make_missing)
+    monkeypatch.setitem(E.REPORTS, "novel_ok", E.REPORTS["ok"])
+    assert main(["experiments", "ok"]) == 0 and calls == []
+    assert main(["experiments", "novel_ok", "--jobs", "2"]) == 0
+    assert calls == [(170, 2)]  # the novel-object trials' 170 scenes, labelled as many at a time as the reports
+    assert "drop labels: 0 made, 87 already made" in capsys.readouterr().out

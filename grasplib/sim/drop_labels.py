@@ -96,9 +96,13 @@ def load(spec) -> dict | None:
     except (OSError, ValueError) as e:
         raise ValueError(f"{paths.relative(f)}: not a readable drop-label file ({e}); delete it and run "
                          "`python -m grasplib experiments` to remake it") from None
-    if record.get("format") != FORMAT or record.get("name") != name(spec):
+    if not isinstance(record, dict) or record.get("format") != FORMAT or record.get("name") != name(spec):
         raise ValueError(f"{paths.relative(f)}: not a format-{FORMAT} label record of {name(spec)}; delete it and "
                          "run `python -m grasplib experiments` to remake it")
+    missing = [k for k in ("scene", "candidates", "config") if k not in record]
+    if missing:
+        raise ValueError(f"{paths.relative(f)}: label record without {', '.join(missing)}; delete it and run "
+                         "`python -m grasplib experiments` to remake it")
     return record
 
 
@@ -110,6 +114,10 @@ def attach(scene, spec) -> bool:
     if record is None:
         return False
     now, then = _scene_state(scene), record["scene"]
+    if len(now["objects"]) != len(then["objects"]):
+        raise ValueError(f"{paths.relative(path(spec))}: stale drop labels (made for {len(then['objects'])} objects, "
+                         f"the scene has {len(now['objects'])}); delete the file and run `python -m grasplib "
+                         "experiments` to remake it")
     moved = [a["name"] for a, b in zip(now["objects"], then["objects"], strict=True)
              if np.max(np.abs(np.subtract(a["pos"], b["pos"]))) > POSE_TOLERANCE]
     camera = np.max(np.abs(np.subtract(now["T_world_cam"], then["T_world_cam"]))) > POSE_TOLERANCE
