@@ -1077,8 +1077,8 @@ def novel_object_specs(trials: int, seed: int, split: str = "test",
                        use_dataset: bool = True) -> list[DatasetScene | CatalogueScene]:
     """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects of issue #3);
     categories in sorted order. Each category takes the labelled dataset scenes of that split that exist (sorted by
-    name) first, then fresh unlabelled :class:`CatalogueScene` drops of the category's objects (cycling through
-    them) to reach ``trials``."""
+    name) first, then fresh :class:`CatalogueScene` drops of the category's objects (cycling through them) to reach
+    ``trials``."""
     from .objects import load_catalogue
 
     by_cat: dict[str, list[str]] = {}
@@ -1175,7 +1175,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "on the depth map (opening, depth, and the next rectangle when blocked)")
     parser.add_argument("--rows", action="store_true", help="also print every trial's outcome")
     parser.add_argument("--labelled-only", action="store_true",
-                        help="with --objects test: only the labelled dataset scenes (no unlabelled top-up)")
+                        help="with --objects test: only the dataset's own labelled scenes (no fresh drops)")
 
 
 @contextlib.contextmanager
@@ -1237,8 +1237,9 @@ def run(args: argparse.Namespace) -> int:
                     "calibration_error": args.calibration_error, "hold_s": args.hold, "open_to": args.open_to,
                     "clearance": args.clearance,
                     "protocol": "Jiang 2011 §VII-B: pregrasp 0.10 m, straight approach, close, lift 0.20 m, hold; "
-                                + ("novel objects: dataset test scenes with physics labels, then unlabelled drops"
-                                   if args.objects == "test"
+                                + ("novel objects: dataset test scenes with physics labels, then fresh drops, "
+                                   "physics-labelled in the trial camera's frame where data/trials/drop_labels holds "
+                                   "their record" if args.objects == "test"
                                    else "labels: geometric antipodal rectangles of the primitives")}
     with native_stdout_to_stderr():
         _experiment(args, setup, objects, report)
@@ -1272,7 +1273,7 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
                 specs = [q for q in specs if isinstance(q, DatasetScene)]
             report["labelled_dataset_scenes"] = sum(isinstance(q, DatasetScene) for q in specs)
             report["dataset_scenes"] = sorted(q.name for q in specs if isinstance(q, DatasetScene))
-            report["unlabelled_catalogue_scenes"] = sum(isinstance(q, CatalogueScene) for q in specs)
+            report["catalogue_drops"] = sum(isinstance(q, CatalogueScene) for q in specs)
             report["labelled_drops"] = sum(isinstance(q, CatalogueScene) and drop_labels.path(q).is_file()
                                            for q in specs)
         else:
