@@ -89,3 +89,12 @@ def test_the_oracle_on_every_novel_scene_asks_for_the_missing_drop_labels(labels
     err = capsys.readouterr().err
     assert "87 drops have no physics labels" in err and "drop_2_obj027.json.gz" in err
     assert "python -m grasplib experiments" in err
+
+
+def test_an_interrupted_labelling_pass_resumes_keeping_what_was_made(labels, capsys):
+    (labels / f".{D.name(DROP)}.json.gz.123.tmp").write_bytes(b"half a record")  # a killed pass's unfinished write
+    D.path(DROP).write_bytes(b"made before the interruption")
+    other = T.DatasetScene("single_0000")  # not a drop: never labelled here
+    assert D.make_missing([DROP, other], workers=2) == {"drops": 1, "made": 0, "already_made": 1}
+    assert sorted(p.name for p in labels.iterdir()) == ["drop_2_obj027.json.gz"]
+    assert D.path(DROP).read_bytes() == b"made before the interruption"
