@@ -99,7 +99,9 @@ def label_scene(plan: BuildPlan, kind: str, index: int) -> dict:
     return confirm_scene(_label_provisional(plan, kind, index))
 
 
-def _quota(candidates: list[dict], plan: BuildPlan, max_tries: int) -> tuple[int, int, bool]:
+def quota(candidates: list[dict], plan: BuildPlan, max_tries: int) -> tuple[int, int, bool]:
+    """``(positives, negatives, meets the plan's quota)`` of labelled candidates: positives of grade ≥ 1, negatives
+    that failed every one of ``max_tries`` tries."""
     pos = sum(c["grade"] >= 1 for c in candidates)
     neg = sum(c["rate"] == 0 and len(c["outcomes"]) >= max_tries for c in candidates)
     return pos, neg, bool(pos >= plan.min_positives and neg >= plan.min_negatives)
@@ -127,7 +129,7 @@ def confirm_scene(record: dict, plan: BuildPlan | None = None) -> dict:
             confirmed = labeller.trials_run
         finally:
             world.close()
-    pos, neg, ok = _quota(out["candidates"], plan, lab.TrialConfig().max_tries)
+    pos, neg, ok = quota(out["candidates"], plan, lab.TrialConfig().max_tries)
     out.update(format=FORMAT, trials=record["trials"] + confirmed, positives=pos, negatives=neg, meets_quota=ok,
                confirmation_trials=confirmed, config=lab.config_dict())
     return out
@@ -161,7 +163,7 @@ def _label_provisional(plan: BuildPlan, kind: str, index: int) -> dict:
         visible = [int((frame.object_ids == i + 1).sum()) for i in range(len(bodies))]
     finally:
         world.close()
-    pos, neg, ok = _quota(candidates, plan, labeller.trial.max_tries)
+    pos, neg, ok = quota(candidates, plan, labeller.trial.max_tries)
     return {"format": 3, "name": name, "kind": kind, "index": index,
             "split": sorted({specs[i].split for i in ids})[0],
             "objects": [{"id": i, "name": specs[i].name, "category": specs[i].category, "pixels": v}
@@ -196,7 +198,7 @@ def label_candidates(labeller, frame, seed: int, plan: BuildPlan, kind: str = "s
         for c in new:
             c["round"] = rounds - 1
             candidates.append(labeller.label(c, seed, len(candidates)))
-        pos, neg, ok = _quota(candidates, plan, labeller.trial.max_tries)
+        pos, neg, ok = quota(candidates, plan, labeller.trial.max_tries)
         if ok or not new:
             break
     return candidates, rounds

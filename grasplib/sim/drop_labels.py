@@ -21,27 +21,35 @@ import json
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .. import paths
 from .. import rectangles as rect
+from . import dataset as ds
+from . import labelling as lab
+from .render import Camera
+from .world import WorldConfig
+
+if TYPE_CHECKING:  # trials imports this module
+    from .trials import CatalogueScene, Scene, Setup
 
 OUT = paths.DATA / "trials" / "drop_labels"
 FORMAT = 1
 POSE_TOLERANCE = 1e-4  # m: a settled pose that moved more is another scene, and its labels are stale
 
 
-def name(spec) -> str:
+def name(spec: CatalogueScene) -> str:
     """The record name of a drop: its seed and object ids."""
     return f"drop_{spec.seed}_{'+'.join(spec.object_ids)}"
 
 
-def path(spec) -> Path:
+def path(spec: CatalogueScene) -> Path:
     return OUT / f"{name(spec)}.json.gz"
 
 
-def _scene_state(scene) -> dict:
+def _scene_state(scene: Scene) -> dict:
     """What identifies a built trial scene: each object's settled pose and the true camera pose."""
     c = scene.world.client
     poses = []
@@ -52,15 +60,11 @@ def _scene_state(scene) -> dict:
     return {"objects": poses, "T_world_cam": np.round(scene.camera.T_world_cam, 6).tolist()}
 
 
-def label(spec, setup=None, plan=None) -> dict:
+def label(spec: CatalogueScene, setup: Setup | None = None, plan: ds.BuildPlan | None = None) -> dict:
     """Build ``spec``'s trial scene, take the robot out, and label the trial camera's frame by physics with the
     dataset's candidate ``plan`` (default :class:`grasplib.sim.dataset.BuildPlan`); returns the JSON-able record
     (deterministic in ``spec``, ``setup`` and ``plan``)."""
-    from . import dataset as ds
-    from . import labelling as lab
-    from .render import Camera
     from .trials import Scene, Setup
-    from .world import WorldConfig
 
     setup = Setup() if setup is None else setup
     scene = Scene.build(spec, setup)
@@ -79,14 +83,14 @@ def label(spec, setup=None, plan=None) -> dict:
         visible = [int((frame.object_ids == i + 1).sum()) for i in range(len(scene.objects))]
     finally:
         scene.close()
-    pos, neg, ok = ds._quota(candidates, plan, lab.TrialConfig().max_tries)
+    pos, neg, ok = ds.quota(candidates, plan, lab.TrialConfig().max_tries)
     return {"format": FORMAT, "name": name(spec), "seed": spec.seed, "object_ids": list(spec.object_ids),
             "objects": [{"name": o["name"], "pixels": v} for o, v in zip(state["objects"], visible, strict=True)],
             "scene": state, "candidates": candidates, "rounds": rounds, "trials": labeller.trials_run,
             "positives": pos, "negatives": neg, "meets_quota": ok, "config": lab.config_dict()}
 
 
-def load(spec) -> dict | None:
+def load(spec: CatalogueScene) -> dict | None:
     """The label record of drop ``spec``, or ``None`` if it has not been made."""
     f = path(spec)
     if not f.is_file():
@@ -106,7 +110,7 @@ def load(spec) -> dict | None:
     return record
 
 
-def attach(scene, spec) -> bool:
+def attach(scene: Scene, spec: CatalogueScene) -> bool:
     """Put drop ``spec``'s physics labels (positives of grade ≥ 1 and their grades) on ``scene.frame``, after
     checking that the scene is the one labelled; returns whether labels were attached (``False``: none made).
     Raises ``ValueError`` naming the file if they are stale (the scene or camera changed since)."""
@@ -125,27 +129,21 @@ def attach(scene, spec) -> bool:
         what = f"object(s) {', '.join(moved)} settled elsewhere" if moved else "the camera moved"
         raise ValueError(f"{paths.relative(path(spec))}: stale drop labels ({what} since they were made); delete "
                          "the file and run `python -m grasplib experiments` to remake it")
-    from .dataset import positives_negatives
-
-    pos, _ = positives_negatives(record)
+    pos, _ = ds.positives_negatives(record)
     scene.frame.positives = rect.centre_to_corners(np.array([q["rect"] for q in pos], float).reshape(-1, 5))
     scene.frame.grades = np.array([q["grade"] for q in pos], dtype=np.int64)
     scene.frame.meta.update(labelled=True, drop_labels=record["name"])
     return True
 
 
-
-def _task(spec) -> tuple[object, bytes]:
-    from .dataset import encode
-
-    return spec, encode(label(spec))
+def _task(spec: CatalogueScene) -> tuple[CatalogueScene, bytes]:
+    return spec, ds.encode(label(spec))
 
 
-def make_missing(specs, workers: int = 1) -> dict:
+def make_missing(specs: list, workers: int = 1) -> dict:
     """Label every drop of ``specs`` (the :class:`~grasplib.sim.trials.CatalogueScene` ones) that has no record
     yet, ``workers`` processes at a time, writing each record atomically as it finishes (an interrupted pass
     resumes). Returns ``{"drops", "made", "already_made"}``."""
-    from .dataset import _atomic_write
     from .trials import CatalogueScene
 
     drops = [q for q in specs if isinstance(q, CatalogueScene)]
@@ -160,7 +158,7 @@ def make_missing(specs, workers: int = 1) -> dict:
     with ProcessPoolExecutor(max_workers=max(1, workers)) as ex:
         for fut in as_completed([ex.submit(_task, q) for q in todo]):
             spec, data = fut.result()
-            _atomic_write(path(spec), data)
+            ds._atomic_write(path(spec), data)
             done += 1
             print(f"  {name(spec)} ({done}/{len(todo)})", file=sys.stderr, flush=True)
     return {"drops": len(drops), "made": done, "already_made": len(drops) - len(todo)}
