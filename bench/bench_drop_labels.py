@@ -23,7 +23,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--every", type=int, default=9, help="label every K-th drop (default 9)")
     args = parser.parse_args()
-    drops = [q for q in T.novel_object_specs(10, 0) if isinstance(q, T.CatalogueScene)]
+    drops = D.drops(T.novel_object_specs(10, 0))
     seconds, trials = [], []
     for q in drops[:: max(1, args.every)]:
         t0 = time.perf_counter()

@@ -38,6 +38,7 @@ if TYPE_CHECKING:  # trials imports this module
 OUT = paths.DATA / "trials" / "drop_labels"
 FORMAT = 1
 POSE_TOLERANCE = 1e-4  # m: a settled pose that moved more is another scene, and its labels are stale
+REMAKE = "delete it and run `python -m grasplib experiments` to remake it"
 
 
 def name(spec: CatalogueScene) -> str:
@@ -47,6 +48,18 @@ def name(spec: CatalogueScene) -> str:
 
 def path(spec: CatalogueScene) -> Path:
     return OUT / f"{name(spec)}.json.gz"
+
+
+def drops(specs: list) -> list[CatalogueScene]:
+    """The fresh drops (:class:`~grasplib.sim.trials.CatalogueScene`) among trial ``specs``."""
+    from .trials import CatalogueScene
+
+    return [q for q in specs if isinstance(q, CatalogueScene)]
+
+
+def unlabelled(specs: list) -> list[CatalogueScene]:
+    """The drops among ``specs`` that have no label record yet."""
+    return [q for q in drops(specs) if not path(q).is_file()]
 
 
 def _scene_state(scene: Scene) -> dict:
@@ -98,15 +111,12 @@ def load(spec: CatalogueScene) -> dict | None:
     try:
         record = json.loads(gzip.decompress(f.read_bytes()))
     except (OSError, ValueError) as e:
-        raise ValueError(f"{paths.relative(f)}: not a readable drop-label file ({e}); delete it and run "
-                         "`python -m grasplib experiments` to remake it") from None
+        raise ValueError(f"{paths.relative(f)}: not a readable drop-label file ({e}); {REMAKE}") from None
     if not isinstance(record, dict) or record.get("format") != FORMAT or record.get("name") != name(spec):
-        raise ValueError(f"{paths.relative(f)}: not a format-{FORMAT} label record of {name(spec)}; delete it and "
-                         "run `python -m grasplib experiments` to remake it")
+        raise ValueError(f"{paths.relative(f)}: not a format-{FORMAT} label record of {name(spec)}; {REMAKE}")
     missing = [k for k in ("scene", "candidates", "config") if k not in record]
     if missing:
-        raise ValueError(f"{paths.relative(f)}: label record without {', '.join(missing)}; delete it and run "
-                         "`python -m grasplib experiments` to remake it")
+        raise ValueError(f"{paths.relative(f)}: label record without {', '.join(missing)}; {REMAKE}")
     return record
 
 
@@ -120,15 +130,13 @@ def attach(scene: Scene, spec: CatalogueScene) -> bool:
     now, then = _scene_state(scene), record["scene"]
     if len(now["objects"]) != len(then["objects"]):
         raise ValueError(f"{paths.relative(path(spec))}: stale drop labels (made for {len(then['objects'])} objects, "
-                         f"the scene has {len(now['objects'])}); delete the file and run `python -m grasplib "
-                         "experiments` to remake it")
+                         f"the scene has {len(now['objects'])}); {REMAKE}")
     moved = [a["name"] for a, b in zip(now["objects"], then["objects"], strict=True)
              if np.max(np.abs(np.subtract(a["pos"], b["pos"]))) > POSE_TOLERANCE]
     camera = np.max(np.abs(np.subtract(now["T_world_cam"], then["T_world_cam"]))) > POSE_TOLERANCE
     if moved or camera:
         what = f"object(s) {', '.join(moved)} settled elsewhere" if moved else "the camera moved"
-        raise ValueError(f"{paths.relative(path(spec))}: stale drop labels ({what} since they were made); delete "
-                         "the file and run `python -m grasplib experiments` to remake it")
+        raise ValueError(f"{paths.relative(path(spec))}: stale drop labels ({what} since they were made); {REMAKE}")
     pos, _ = ds.positives_negatives(record)
     scene.frame.positives = rect.centre_to_corners(np.array([q["rect"] for q in pos], float).reshape(-1, 5))
     scene.frame.grades = np.array([q["grade"] for q in pos], dtype=np.int64)
@@ -144,15 +152,13 @@ def make_missing(specs: list, workers: int = 1) -> dict:
     """Label every drop of ``specs`` (the :class:`~grasplib.sim.trials.CatalogueScene` ones) that has no record
     yet, ``workers`` processes at a time, writing each record atomically as it finishes (an interrupted pass
     resumes). Returns ``{"drops", "made", "already_made"}``."""
-    from .trials import CatalogueScene
-
-    drops = [q for q in specs if isinstance(q, CatalogueScene)]
-    todo = [q for q in drops if not path(q).is_file()]
+    todo = unlabelled(specs)
+    n = len(drops(specs))
     OUT.mkdir(parents=True, exist_ok=True)
     for stale in sorted(OUT.glob(".*.tmp")):  # a killed pass's unfinished write
         stale.unlink()
     if todo:
-        print(f"labelling {len(todo)} of {len(drops)} trial drops by physics, {max(1, workers)} at a time",
+        print(f"labelling {len(todo)} of {n} trial drops by physics, {max(1, workers)} at a time",
               file=sys.stderr, flush=True)
     done = 0
     with ProcessPoolExecutor(max_workers=max(1, workers)) as ex:
@@ -161,4 +167,4 @@ def make_missing(specs: list, workers: int = 1) -> dict:
             ds._atomic_write(path(spec), data)
             done += 1
             print(f"  {name(spec)} ({done}/{len(todo)})", file=sys.stderr, flush=True)
-    return {"drops": len(drops), "made": done, "already_made": len(drops) - len(todo)}
+    return {"drops": n, "made": done, "already_made": n - len(todo)}

@@ -22,7 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from .. import paths
 from . import drop_labels
-from .trials import CatalogueScene, novel_object_specs
+from .trials import novel_object_specs
 
 OUT = paths.DATA / "trials"
 JIANG_REAL = ("--method", "jiang2011-two-step-rgbd", "--model", "data/models/jiang2011-two-step-rgbd.npz")
@@ -100,9 +100,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"unknown report(s) {', '.join(unknown)}; `--list` shows them")
     names = args.names or list(REPORTS)
     if args.list:
-        drops = [q for q in novel_object_specs(NOVEL_TRIALS, NOVEL_SEED) if isinstance(q, CatalogueScene)]
-        made = sum(drop_labels.path(q).is_file() for q in drops)
-        print(f"drop labels (data/trials/drop_labels): {made} of {len(drops)} made")
+        specs = novel_object_specs(NOVEL_TRIALS, NOVEL_SEED)
+        n = len(drop_labels.drops(specs))
+        print(f"drop labels (data/trials/drop_labels): {n - len(drop_labels.unlabelled(specs))} of {n} made")
         for n in names:
             state = "made" if (OUT / f"{n}.json").is_file() else "missing"
             print(f"{n:52s} {state:8s} {' '.join(command(n))}")

@@ -494,8 +494,8 @@ class Setup:
 @dataclass(frozen=True)
 class CatalogueScene:
     """A scene of catalogue objects (issue #3's :mod:`grasplib.sim.objects`): ``object_ids`` dropped and settled
-    by :func:`grasplib.sim.scene.sample_scene` from ``seed``, imaged by the trial's fixed camera. Its physics labels are
-    attached from its :mod:`grasplib.sim.drop_labels` record when one has been made (``python -m grasplib
+    by :func:`grasplib.sim.scene.sample_scene` from ``seed``, imaged by the trial's fixed camera. Its physics labels
+    are attached from its :mod:`grasplib.sim.drop_labels` record when one has been made (``python -m grasplib
     experiments`` makes them); without one the scene is unlabelled and ``prediction_correct`` is ``None``."""
 
     object_ids: tuple[str, ...]
@@ -1215,12 +1215,12 @@ def run(args: argparse.Namespace) -> int:
     objects: tuple[Primitive, ...] = ()
     if args.objects == "test":
         if args.method == "oracle" and not args.labelled_only:
-            missing = [q for q in novel_object_specs(args.trials, args.seed)
-                       if isinstance(q, CatalogueScene) and not drop_labels.path(q).is_file()]
+            missing = drop_labels.unlabelled(novel_object_specs(args.trials, args.seed))
             if missing:
                 raise UserError(f"the oracle needs labelled scenes, and {len(missing)} drops have no physics labels "
-                                f"(first: {paths.relative(drop_labels.path(missing[0]))}): make them with `python "
-                                "-m grasplib experiments`, or add --labelled-only (dataset scenes only)")
+                                f"(first: {paths.relative(drop_labels.path(missing[0]))}): `python -m grasplib "
+                                "experiments` makes those of the committed trials (--trials 10 --seed 0); or add "
+                                "--labelled-only (dataset scenes only)")
         if args.clear:
             raise UserError("--clear runs on primitive scenes (use --objects primitives)")
     elif args.objects == "primitives":
@@ -1273,9 +1273,8 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
                 specs = [q for q in specs if isinstance(q, DatasetScene)]
             report["labelled_dataset_scenes"] = sum(isinstance(q, DatasetScene) for q in specs)
             report["dataset_scenes"] = sorted(q.name for q in specs if isinstance(q, DatasetScene))
-            report["catalogue_drops"] = sum(isinstance(q, CatalogueScene) for q in specs)
-            report["labelled_drops"] = sum(isinstance(q, CatalogueScene) and drop_labels.path(q).is_file()
-                                           for q in specs)
+            report["catalogue_drops"] = len(drop_labels.drops(specs))
+            report["labelled_drops"] = report["catalogue_drops"] - len(drop_labels.unlabelled(specs))
         else:
             specs = single_object_specs(objects, args.trials, args.seed)
         outs, skipped = [], Counter()
