@@ -4,8 +4,11 @@ Trains on every labelled image (at least one positive rectangle) of the ``--trai
 rectangle on every labelled image of the ``--test`` folder, printing one JSON object: accuracy by the point metric
 (centre within ``--point-threshold`` pixels of a label's centre, default 20), Jiang's rectangle metric (angle ≤ 30°
 and ``|G ∩ G*| / |G| ≥ 0.5``) and the Cornell metric (angle < 30° and Jaccard > 0.25), the images evaluated and
-the images skipped with the reason (no positive label; no depth for a method that needs it). The notebooks call
-:func:`train_frames` and :func:`evaluate_frames` directly, so the command and the tables count the same way.
+the images skipped with the reason (no positive label; no depth for a method that needs it; a malformed file or an
+unusable depth map, listed under ``unreadable`` with the file and the problem, so that one bad image of a large test
+folder costs that image and not the run — ``--strict`` stops at it instead). A malformed *training* image always
+stops the run, naming the file: nothing has been computed yet. The notebooks call :func:`train_frames` and
+:func:`evaluate_frames` directly, so the command and the tables count the same way.
 
 ``--split FILE --root DIR`` (instead of ``--train``/``--test``) runs k-fold cross-validation over one Cornell
 folder with a committed split file (``data/splits/cornell_object_wise_5fold.txt``): each fold trains on the other
@@ -24,8 +27,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections import Counter
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -36,11 +41,21 @@ from .frame import Frame
 
 POINT_THRESHOLD_PX = 20.0
 TOP_K = (1, 3, 5, 10)
+UNREADABLE = "unreadable (see 'unreadable')"
 METRIC_PROTOCOL = {
     "point": "top-1 centre within {t:g} px of some positive label's centre (Saxena's point metric)",
     "rectangle": "top-1 angle error <= 30 deg and |G ∩ G*|/|G| >= 0.5 for some positive (Jiang 2011 §VI)",
     "cornell": "top-1 angle difference < 30 deg and Jaccard > 0.25 with some positive (Cornell metric)",
 }
+
+
+@dataclass(frozen=True)
+class Unreadable:
+    """A test image that could not be read (a malformed file) or used (e.g. a depth map without one valid pixel):
+    :func:`evaluate_frames` counts it as skipped and lists it with ``error``, the message naming the file."""
+
+    image_id: int | None
+    error: str
 
 
 def read_folder(root: Path | str) -> list[Frame]:
@@ -51,9 +66,11 @@ def read_folder(root: Path | str) -> list[Frame]:
     return list(iter_folder(root))
 
 
-def iter_folder(root: Path | str) -> Iterator[Frame]:
+def iter_folder(root: Path | str, strict: bool = True) -> Iterator[Frame | Unreadable]:
     """The images of a Cornell-layout folder one at a time (sorted by id), so that a large test folder is never
-    held in memory; errors as :func:`read_folder`."""
+    held in memory; errors as :func:`read_folder`. With ``strict=False`` an image whose files are malformed is
+    yielded as an :class:`Unreadable` carrying the reader's message, and the images after it are still read;
+    a folder-level problem (no folder, no image, a malformed index) is always an error."""
     from .datasets import cornell
 
     root = Path(root)
@@ -64,10 +81,15 @@ def iter_folder(root: Path | str) -> Iterator[Frame]:
         if not ids:
             raise UserError(f"{root} holds no Cornell image (pcdNNNNr.png)")
         index = cornell.read_index(root)
-        for i in ids:
-            yield cornell.read_frame(root, i, index=index)
     except cornell.CornellFormatError as e:
         raise UserError(str(e)) from None
+    for i in ids:
+        try:
+            yield cornell.read_frame(root, i, index=index)
+        except cornell.CornellFormatError as e:
+            if strict:
+                raise UserError(str(e)) from None
+            yield Unreadable(i, str(e))
 
 
 def labelled(frames: list[Frame]) -> tuple[list[Frame], int]:
@@ -82,13 +104,16 @@ def train_frames(method: str, frames: list[Frame], seed: int = 0, **config) -> d
     return det.fit(labelled(frames)[0])
 
 
-def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_threshold: float = POINT_THRESHOLD_PX,
-                    per_image: bool = False) -> dict:
+def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable],
+                    point_threshold: float = POINT_THRESHOLD_PX, per_image: bool = False, strict: bool = True) -> dict:
     """Top-1 accuracy of a trained detector on ``frames`` by the three metrics (see the module docstring).
 
     Frames without a positive label, frames without depth for a detector that needs depth, and frames the detector's
     ``skip_reason`` rejects (a baseline that segments needs a background depth frame) are skipped and counted by
-    reason. A frame on which nothing is detected counts as wrong by every metric (and is counted).
+    reason. A frame on which nothing is detected counts as wrong by every metric (and is counted). An
+    :class:`Unreadable` item (from :func:`iter_folder` with ``strict=False``), and with ``strict=False`` a frame
+    the detector refuses with a ``ValueError`` (its message names the frame), is skipped as ``unreadable``, listed
+    under ``unreadable`` ``[{image_id, error}]`` and warned about on stderr; with ``strict`` such a frame raises.
 
     Returns
     -------
@@ -104,7 +129,11 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
     correct: Counter = Counter({"point": 0, "rectangle": 0, "cornell": 0})
     rows, evaluated, none = [], 0, 0
     ranks: dict[str, list] = {"rectangle": [], "cornell": []}
+    unreadable: list[Unreadable] = []
     for f in frames:
+        if isinstance(f, Unreadable):
+            unreadable.append(f)
+            continue
         if len(f.positives) == 0:
             skipped["no positive label"] += 1
             continue
@@ -115,7 +144,13 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
         if reason:
             skipped[reason] += 1
             continue
-        d = det.detect(f)
+        try:
+            d = det.detect(f)
+        except ValueError as e:
+            if strict:
+                raise
+            unreadable.append(Unreadable(f.meta.get("image_id"), str(e)))
+            continue
         evaluated += 1
         if len(d) == 0:
             none += 1
@@ -129,12 +164,18 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame], point_thre
         if per_image:
             rows.append({"image_id": f.meta.get("image_id"), **ok,
                          "rectangle_rank": rank["rectangle"], "cornell_rank": rank["cornell"]})
+    for u in unreadable:
+        print(f"warning: skipped test image {u.image_id}: {u.error}", file=sys.stderr)
+    if unreadable:
+        skipped[UNREADABLE] = len(unreadable)
     acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in ("point", "rectangle", "cornell")}
     top_k = {m: {str(k): (round(sum(r is not None and r < k for r in rs) / evaluated, 4) if evaluated else None)
                  for k in TOP_K} for m, rs in ranks.items()}
     out = {"accuracy": acc, "correct": dict(sorted(correct.items())), "top_k": top_k, "images_evaluated": evaluated,
            "images_skipped": dict(sorted(skipped.items())), "no_detection": none,
            "metrics": {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}}
+    if unreadable:
+        out["unreadable"] = [{"image_id": u.image_id, "error": u.error} for u in unreadable]
     if per_image:
         out["per_image"] = rows
     return out
@@ -164,6 +205,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"point-metric distance in pixels (default {POINT_THRESHOLD_PX:g})")
     p.add_argument("--save-model", metavar="FILE", help="also save the trained model here (for `detect`)")
     p.add_argument("--per-image", action="store_true", help="include each test image's result")
+    p.add_argument("--strict", action="store_true",
+                   help="stop at the first test image that cannot be read or used (default: skip it, warn, and "
+                        "list it under 'unreadable' with the problem; malformed training images always stop)")
     p.add_argument("--train-share", type=float, default=1.0, metavar="F",
                    help="with --sim or --split: train on a seeded random share F of the training objects (a "
                         "learning curve; default 1)")
@@ -338,7 +382,7 @@ def run(args: argparse.Namespace) -> int:
         frames, n = labelled(frames)
         train += frames
         n_train_unlabelled += n
-    test = iter_folder(args.test)  # streamed: read, detected and dropped one image at a time
+    test = iter_folder(args.test, strict=args.strict)  # streamed: read, detected and dropped one at a time
     if not train:
         raise UserError(f"no labelled training image in {', '.join(args.train)}")
     det = detectors.create(args.method, seed=args.seed)
@@ -350,7 +394,7 @@ def run(args: argparse.Namespace) -> int:
               "train": [paths.relative(d) for d in args.train], "test": paths.relative(args.test),
               "train_images": len(train), "train_images_unlabelled": n_train_unlabelled,
               "train_skipped": getattr(det, "summary", {}).get("skipped", {}),
-              **evaluate_frames(det, test, args.point_threshold, args.per_image)}
+              **evaluate_frames(det, test, args.point_threshold, args.per_image, strict=args.strict)}
     if args.save_model:
         det.save(Path(args.save_model))
         result["model"] = paths.relative(args.save_model)

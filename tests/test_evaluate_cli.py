@@ -1,17 +1,22 @@
 """``python -m grasplib evaluate`` / ``detect`` as subprocesses on tiny Cornell-layout folders: valid JSON out,
-malformed input → exit status 2 with the reader's message."""
+malformed training input → exit status 2 with the reader's message; an unreadable test image → skipped and named
+(exit status 2 with ``--strict``)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from grasplib import paths
+from grasplib import evaluate, paths
+from grasplib.datasets import cornell
+from grasplib.jiang2011 import load
 
 ROOT = paths.cornell_root()
 ENV = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
@@ -88,3 +93,38 @@ def test_every_registered_baseline_runs_through_evaluate(folders):
     assert res["images_evaluated"] == 0
     assert res["images_skipped"] == {"no depth (method needs depth)": 1,  # pcd1000
                                      "no object mask (method needs a background depth frame or object ids)": 1}
+
+
+def test_an_unreadable_test_image_is_skipped_and_named_while_the_others_are_evaluated(folders, tmp_path):
+    train, test = folders
+    mixed = tmp_path / "mixed"
+    mixed.mkdir()
+    for src in sorted(test.glob("pcd*")):
+        (mixed / src.name).symlink_to(src.resolve())
+    for src in sorted(train.glob("pcd0102*")):  # a second good image, after the bad one in id order
+        (mixed / src.name.replace("0102", "0111")).symlink_to(src.resolve())
+    (mixed / "pcd0101r.png").write_bytes(b"\x89PNG\r\n\x1a\n truncated")  # a corrupt image
+    for name in ("cpos", "cneg"):
+        (mixed / f"pcd0101{name}.txt").write_text("1 2\n3 4\n5 6\n7 8\n")
+    args = ("evaluate", "--method", "jiang2011-one-step-rgb", "--train", str(train), "--test", str(mixed))
+    out = _run(*args)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout)
+    assert res["images_evaluated"] == 3  # pcd0110, pcd0111, pcd1000
+    assert res["images_skipped"] == {"unreadable (see 'unreadable')": 1}
+    [bad] = res["unreadable"]
+    assert bad["image_id"] == 101 and "pcd0101r.png" in bad["error"]
+    assert "pcd0101r.png" in out.stderr and "warning" in out.stderr
+    strict = _run(*args, "--strict")
+    assert strict.returncode == 2 and "pcd0101r.png" in strict.stderr and strict.stdout == ""
+
+
+def test_a_test_image_the_detector_cannot_use_is_skipped_and_named_unless_strict():
+    model = load(paths.DATA / "models" / "jiang2011-two-step-rgbd.npz")
+    good = cornell.read_frame(ROOT, 100)
+    blank = dataclasses.replace(cornell.read_frame(ROOT, 101), depth=np.full(good.shape, np.nan, np.float32))
+    res = evaluate.evaluate_frames(model, [blank, good], strict=False)
+    assert res["images_evaluated"] == 1 and res["images_skipped"] == {evaluate.UNREADABLE: 1}
+    assert res["unreadable"][0]["image_id"] == 101 and "no valid pixel" in res["unreadable"][0]["error"]
+    with pytest.raises(ValueError, match="'101'.*no valid pixel"):
+        evaluate.evaluate_frames(model, [blank, good])
