@@ -61,6 +61,42 @@ def depth_to_points(depth: np.ndarray, K: Intrinsics) -> np.ndarray:
     return deproject(cols, rows, depth, K)
 
 
+# What a depth map's values mean: "z", the distance along the optical axis (what rendering gives and what
+# deprojection assumes), or "range", the distance from the camera centre (what later work's Cornell d.tiff
+# files hold: ggcnn's |X| of each point). They differ by the pixel's ray length, up to 26 % at a Kinect's corners.
+DEPTH_KINDS = ("z", "range")
+
+
+def _ray_length(shape: tuple[int, int], K: Intrinsics) -> np.ndarray:
+    """``sqrt(1 + ((u - cx) / fx)² + ((v - cy) / fy)²)`` per pixel: range over z along each pixel's ray."""
+    rows, cols = np.indices(shape)
+    return np.sqrt(1.0 + ((cols - K.cx) / K.fx) ** 2 + ((rows - K.cy) / K.fy) ** 2)
+
+
+def range_to_depth(range_map: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Range (metres from the camera centre, ``H×W``) → optical-axis depth ``z = r / ray length`` under the
+    pinhole ``K``; float32, NaN stays NaN."""
+    r = np.asarray(range_map, dtype=np.float64)
+    return (r / _ray_length(r.shape, K)).astype(np.float32)
+
+
+def depth_to_range(depth: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Optical-axis depth ``z`` (``H×W``) → range ``r = z · ray length`` (the inverse of
+    :func:`range_to_depth`); float32, NaN stays NaN."""
+    z = np.asarray(depth, dtype=np.float64)
+    return (z * _ray_length(z.shape, K)).astype(np.float32)
+
+
+def convert_depth(depth: np.ndarray, K: Intrinsics, source: str, target: str) -> np.ndarray:
+    """A depth map of kind ``source`` as kind ``target`` (:data:`DEPTH_KINDS`); the same array when they agree."""
+    for kind in (source, target):
+        if kind not in DEPTH_KINDS:
+            raise ValueError(f"unknown depth kind {kind!r}; known: {', '.join(DEPTH_KINDS)}")
+    if source == target:
+        return depth
+    return range_to_depth(depth, K) if source == "range" else depth_to_range(depth, K)
+
+
 def points_to_depth(points: np.ndarray, pixel_index: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     """Scattered camera-frame points ``(N, 3)`` with their linear pixel index → depth map (NaN elsewhere)."""
     depth = np.full(shape[0] * shape[1], np.nan, dtype=np.float32)

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import models, paths
 from . import rectangles as rect
-from .camera import KINECT_V1, Intrinsics
+from .camera import DEPTH_KINDS, KINECT_V1, Intrinsics
 from .cli import UserError
 from .frame import Frame
 
@@ -40,8 +40,9 @@ def load_detector(path: Path | str):
         raise UserError(str(e)) from None
 
 
-def read_image(rgb_path: Path, depth_path: Path | None) -> Frame:
-    """A Frame from an RGB image file and an optional float32 depth TIFF (metres); errors name the file."""
+def read_image(rgb_path: Path, depth_path: Path | None, depth_kind: str | None = None) -> Frame:
+    """A Frame from an RGB image file and an optional float32 depth TIFF (metres) of ``depth_kind`` (default:
+    what the TIFF says, untagged = ``"range"`` as the Cornell ``d.tiff`` files); errors name the file."""
     import cv2
 
     from .datasets import cornell
@@ -52,17 +53,17 @@ def read_image(rgb_path: Path, depth_path: Path | None) -> Frame:
     if bgr is None:
         raise UserError(f"{rgb_path} is not a readable image")
     rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-    depth = None
+    depth, kind = None, "z"
     if depth_path is not None:
         if not depth_path.is_file():
             raise UserError(f"{depth_path} does not exist")
         try:
-            depth = cornell.read_depth_tiff(depth_path, rgb.shape[:2])
+            depth, kind = cornell.read_depth_tiff(depth_path, rgb.shape[:2])
         except cornell.CornellFormatError as e:
             raise UserError(str(e)) from None
     h, w = rgb.shape[:2]
     K = KINECT_V1 if (w, h) == (KINECT_V1.width, KINECT_V1.height) else Intrinsics.from_fov(w, h, 43.0)
-    return Frame(rgb=rgb, depth=depth, K=K, meta={"image_id": rgb_path.stem})
+    return Frame(rgb=rgb, depth=depth, K=K, meta={"image_id": rgb_path.stem}, depth_kind=depth_kind or kind)
 
 
 def rectangles_json(corners: np.ndarray, scores: np.ndarray) -> list[dict]:
@@ -82,6 +83,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", required=True, metavar="FILE", help="a model saved by `evaluate --save-model`")
     p.add_argument("--rgb", required=True, metavar="X.png", help="the RGB image")
     p.add_argument("--depth", metavar="X.tiff", help="float32 depth in metres, same size (RGB-D methods)")
+    p.add_argument("--depth-kind", choices=DEPTH_KINDS,
+                   help="what the depth values measure: z (along the optical axis) or range (from the camera "
+                        "centre); default: the TIFF's own tag, else range, as the Cornell d.tiff files")
     p.add_argument("--top", type=int, default=5, help="how many rectangles to print (default 5)")
     p.add_argument("--draw", metavar="OUT.png", help="draw the printed rectangles on the image into this file")
 
@@ -90,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     if args.top < 1:
         raise UserError(f"--top must be at least 1, got {args.top}")
     det = load_detector(Path(args.model))
-    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None)
+    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind)
     if getattr(det, "needs_depth", False) and not frame.has_depth:
         raise UserError(f"method {det.name} needs depth: pass --depth X.tiff")
     try:

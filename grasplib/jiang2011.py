@@ -42,7 +42,7 @@ Protocol choices (each stated in the model file's metadata):
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -141,6 +141,8 @@ class Jiang2011:
     def __init__(self, **config):
         self.config = JiangConfig(**config)
         self.fitted = False
+        # what the training depth measured ("z" or "range"); frames of the other kind are converted to it
+        self.depth_kind: str | None = None
         self.summary: dict = {}
 
     @property
@@ -149,6 +151,9 @@ class Jiang2011:
 
     # ---------------------------------------------------------------- features
     def _prepare(self, frame: Frame) -> J.Prepared:
+        if self.use_depth and frame.has_depth and self.depth_kind not in (None, frame.depth_kind):
+            # the depth as the model was trained on it (a z render for a model of range d.tiff files, or back)
+            frame = replace(frame, depth=frame.depth_as(self.depth_kind), depth_kind=self.depth_kind)
         return J.prepare(frame, self.config.scale, self.use_depth)
 
     def _thetas(self) -> np.ndarray:
@@ -293,6 +298,9 @@ class Jiang2011:
                 usable.append(f)
         if not usable:
             raise ValueError(f"{self.name}: no usable training frame among {len(frames)} (skipped: {skipped})")
+        if self.use_depth:  # the training frames' kind; a mixed set is trained on z
+            kinds = {f.depth_kind for f in usable}
+            self.depth_kind = kinds.pop() if len(kinds) == 1 else "z"
         preps = [self._prepare(f) for f in usable]
         # bin edges: quantiles of filter responses at a few random orientations of every training frame
         thetas = self._thetas()
@@ -429,7 +437,10 @@ class Jiang2011:
                   "n_range": np.array(self.n_range), "m_range": np.array(self.m_range)}
         if self.two_step:
             arrays.update(w2=self.w2, mu2=self.mu2, sigma2=self.sigma2)
-        return models.save(path, self.name, arrays, {"config": self.config.to_dict(), "summary": self.summary})
+        meta = {"config": self.config.to_dict(), "summary": self.summary}
+        if self.use_depth:
+            meta["depth_kind"] = self.depth_kind
+        return models.save(path, self.name, arrays, meta)
 
     @classmethod
     def load(cls, path: Path | str) -> Jiang2011:
@@ -442,6 +453,7 @@ class Jiang2011:
         if cls.two_step:
             det.w2, det.mu2, det.sigma2 = arrays["w2"], arrays["mu2"], arrays["sigma2"]
         det.summary = meta.get("summary", {})
+        det.depth_kind = meta.get("depth_kind")  # absent (an older file): frames are taken as they come
         det.fitted = True
         return det
 

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from grasplib import paths
-from grasplib.camera import KINECT_V1, Intrinsics, depth_to_points
+from grasplib.camera import KINECT_V1, Intrinsics, depth_to_points, depth_to_range, range_to_depth
 from grasplib.datasets import cornell
 from grasplib.datasets.cornell import CornellFormatError
 from grasplib.frame import Frame
@@ -76,26 +76,62 @@ def test_shared_depth_is_range_of_the_point_cloud():
     # The one pcd0100.txt line quoted publicly: "1924.064 -647.111 -119.4176 0 25547" (millimetres); the
     # shared d.tiff holds its Euclidean norm in metres at that pixel (ggcnn's conversion), as the module
     # docstring states.
-    depth = cornell.read_depth_tiff(ROOT / "01" / "pcd0100d.tiff")
+    depth, kind = cornell.read_depth_tiff(ROOT / "01" / "pcd0100d.tiff")
+    assert kind == "range" and cornell.read_frame(ROOT, 100).depth_kind == "range"
     i = 25547
     assert depth[i // 640, i % 640] == pytest.approx(
         np.linalg.norm([1924.064, -647.111, -119.4176]) / 1000, abs=1e-6
     )
 
 
-def test_range_to_depth_known_answer():
+def test_range_to_depth_known_answer_and_back():
     K = Intrinsics(fx=500.0, fy=400.0, cx=2.0, cy=1.0, width=5, height=3)
     z = np.full((3, 5), 1.5, np.float32)
     z[0, 0] = np.nan
     pts = depth_to_points(z.astype(float), K)
-    got = cornell.range_to_depth(np.linalg.norm(pts, axis=-1), K)
+    r = np.linalg.norm(pts, axis=-1)
+    got = range_to_depth(r, K)
     assert got.dtype == np.float32 and np.isnan(got[0, 0])
     np.testing.assert_allclose(got[1:], 1.5, rtol=1e-7)
+    np.testing.assert_allclose(depth_to_range(z, K)[1:], r[1:], rtol=1e-7)
     # the corner of a Kinect image: range exceeds depth by 26 %
-    r = np.ones((480, 640))
-    assert cornell.range_to_depth(r, KINECT_V1)[0, 0] == pytest.approx(
+    ones = np.ones((480, 640))
+    assert range_to_depth(ones, KINECT_V1)[0, 0] == pytest.approx(
         1 / np.sqrt(1 + (319.5 / 525) ** 2 + (239.5 / 525) ** 2)
     )
+    frame = Frame(rgb=np.zeros((3, 5, 3), np.uint8), depth=r.astype(np.float32), K=K, depth_kind="range")
+    np.testing.assert_allclose(frame.depth_as("z")[1:], 1.5, rtol=1e-6)
+    assert frame.depth_as("range") is frame.depth
+    with pytest.raises(ValueError, match="depth_kind"):
+        Frame(rgb=np.zeros((3, 5, 3), np.uint8), depth=z, K=K, depth_kind="disparity")
+
+
+def test_a_written_dtiff_says_its_depth_kind_and_an_untagged_one_is_range(tmp_path):
+    K = Intrinsics(fx=500.0, fy=400.0, cx=2.0, cy=1.0, width=5, height=3)
+    z = np.full((3, 5), 1.5, np.float32)
+    for kind in ("z", "range"):
+        root = tmp_path / kind
+        frame = Frame(rgb=np.zeros((3, 5, 3), np.uint8), depth=z, K=K, depth_kind=kind)
+        cornell.write_frame(root, frame, 7, point_cloud=False)
+        back = cornell.read_frame(root, 7)
+        assert back.depth_kind == kind and np.array_equal(back.depth, z)
+    tifffile.imwrite(tmp_path / "plain.tiff", z)
+    assert cornell.read_depth_tiff(tmp_path / "plain.tiff")[1] == "range"
+    tifffile.imwrite(tmp_path / "odd.tiff", z, metadata={"depth": "disparity"})
+    with pytest.raises(CornellFormatError, match="odd.tiff.*disparity"):
+        cornell.read_depth_tiff(tmp_path / "odd.tiff")
+
+
+def test_the_release_point_cloud_and_the_dtiff_made_from_it_give_the_same_depth_once_converted(tmp_path):
+    # pcd0100 as the release ships it (a point cloud only) and as ../shared has it (an untagged range d.tiff):
+    # the cloud, written in the optical frame from the shared range, reads back as z; converted, they agree.
+    shared = cornell.read_frame(ROOT, 100)
+    cornell.write_frame(tmp_path, shared, 100)
+    (tmp_path / "01" / "pcd0100d.tiff").unlink()
+    cloud = cornell.read_frame(tmp_path, 100)
+    assert cloud.meta["depth_source"] == "point_cloud" and cloud.depth_kind == "z"
+    ok = np.isfinite(shared.depth)
+    np.testing.assert_allclose(cloud.depth_as("range")[ok], shared.depth[ok], rtol=1e-5)
 
 
 def test_read_index_of_the_shared_root():

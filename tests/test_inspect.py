@@ -43,6 +43,7 @@ def test_inspect_shared_folder():
     assert list(s) == sorted(s)
     counts = (s["images"], s["images_with_depth"], s["positive_rectangles"], s["negative_rectangles"])
     assert counts == (85, 49, 414, 263)
+    assert s["depth_sources"] == {"d.tiff": 49} and s["depth_kinds"] == {"range": 49}
     assert s["skipped_rectangles"] == {"count": 0, "where": []}
     assert s["objects"]["count"] == 28 and s["objects"]["names"]["26"] == "Remote_Controller"
     assert s["backgrounds"]["images_with_background"] == 85 and s["backgrounds"]["missing"] == []

@@ -105,3 +105,21 @@ def test_loading_another_method_or_version_fails_clearly(tmp_path, rgbd):
         z.writestr("x.txt", "not a model")
     with pytest.raises(models.ModelFormatError):
         jiang2011.load(bad)
+
+
+def test_a_model_reads_depth_of_the_other_kind_as_the_kind_it_was_trained_on(tmp_path, frames, rgbd):
+    # trained on the shared d.tiff files (range); the same image as the release ships it, a point cloud (z)
+    assert rgbd.depth_kind == "range"
+    assert jiang2011.load(rgbd.save(tmp_path / "m.npz")).depth_kind == "range"
+    test = frames[1]
+    cornell.write_frame(tmp_path / "cloud", test, TEST_ID)
+    (tmp_path / "cloud" / "01" / f"pcd0{TEST_ID}d.tiff").unlink()
+    cloud = cornell.read_frame(tmp_path / "cloud", TEST_ID)
+    assert cloud.depth_kind == "z"
+    a, b = rgbd.detect(test), rgbd.detect(cloud)
+    np.testing.assert_allclose(b.corners[:3], a.corners[:3], atol=1e-6)
+    # taken as z without the conversion, the same depth ranks other rectangles first
+    raw = jiang2011.load(rgbd.save(tmp_path / "m.npz"))
+    raw.depth_kind = None
+    c = raw.detect(cloud)
+    assert not np.allclose(c.corners[:3], a.corners[:3], atol=1e-6)

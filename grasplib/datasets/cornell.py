@@ -22,9 +22,12 @@ millimetres, and not in the optical camera frame — the one line of ``pcd0100.t
 in the top-right of the image. The ``d.tiff`` files of ``../shared/data/cornell`` hold the Euclidean norm
 ``sqrt(x²+y²+z²)/1000`` of those points (ggcnn's conversion; at that pixel they equal it to float32
 precision), i.e. the *range* from the camera, not the optical-axis depth ``z`` that :mod:`grasplib.camera`
-assumes; :func:`range_to_depth` converts (range exceeds depth by up to 26 % at the corners with Kinect
-intrinsics). :func:`read_frame` returns ``d.tiff`` as stored; :func:`point_cloud_camera` recovers the
-optical-axis depth and the intrinsics from a point cloud in either frame.
+assumes (range exceeds depth by up to 26 % at the corners with Kinect intrinsics). :func:`read_frame` returns
+the depth as stored and says which it is in ``Frame.depth_kind``: ``"range"`` for such a ``d.tiff``, ``"z"`` for
+a point cloud (:func:`point_cloud_camera` recovers the optical-axis depth and the intrinsics from a cloud in
+either frame) and for a ``d.tiff`` that :func:`write_frame` tagged so. A detector converts to the kind it was
+trained on (``Frame.depth_as``), so a model trained on these ``d.tiff`` files reads the release's point clouds
+alike.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ import numpy as np
 import scipy.linalg
 import tifffile
 
-from ..camera import KINECT_V1, Intrinsics, depth_to_points, points_to_depth
+from ..camera import DEPTH_KINDS, KINECT_V1, Intrinsics, depth_to_points, points_to_depth
 from ..frame import Frame
 
 IMAGE_SHAPE = (480, 640)  # rows, cols of the Cornell release
@@ -52,6 +55,8 @@ PCD_FIELDS = ("x", "y", "z", "rgb", "index")
 OPTICAL_FRAME_RMS_PX = 0.75
 # A fitted (DLT) camera that reprojects worse than this (pixels) is rejected; the depth is then the range.
 MAX_FIT_RMS_PX = 2.0
+# What an untagged d.tiff holds: the range |X| of each point (ggcnn's conversion, as in ../shared/data/cornell).
+DTIFF_DEFAULT_KIND = "range"
 
 Skipped = tuple[str, int, str]  # (file, line, reason)
 
@@ -460,17 +465,22 @@ def _encode_png(rgb: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
-def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> np.ndarray:
-    """A ``d.tiff`` depth map → float32 metres ``H×W``; non-finite and non-positive values become NaN
-    (missing).
+def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> tuple[np.ndarray, str]:
+    """A ``d.tiff`` depth map → float32 metres ``H×W`` (non-finite and non-positive values become NaN, missing)
+    and its kind (:data:`grasplib.camera.DEPTH_KINDS`): what the file's tifffile metadata says (``"depth"``, as
+    :func:`write_frame` writes it), else ``"range"``, the convention of the ``d.tiff`` files later work made
+    from the release's point clouds (see the module docstring).
 
     ``shape`` (rows, cols), when given, is the shape the map must have (the RGB image's). An unreadable TIFF,
-    an integer or multi-channel image, or a wrong shape raises :class:`CornellFormatError` naming the file.
+    an integer or multi-channel image, a wrong shape or an unknown kind raises :class:`CornellFormatError`
+    naming the file.
     """
     path = Path(path)
     data = _read_bytes(path)
     try:
-        depth = tifffile.imread(io.BytesIO(data))
+        with tifffile.TiffFile(io.BytesIO(data)) as tf:
+            depth = tf.asarray()
+            meta = tf.shaped_metadata or ({},)
     except Exception as e:  # noqa: BLE001 — tifffile/imagecodecs raise many types, all meaning "corrupt"
         raise CornellFormatError(f"{path}: unreadable TIFF ({type(e).__name__}: {e})") from None
     if depth.size == 0:
@@ -483,27 +493,17 @@ def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> n
         raise CornellFormatError(
             f"{path}: depth shape {depth.shape} does not match the RGB image {tuple(shape)}"
         )
+    kind = meta[0].get("depth", DTIFF_DEFAULT_KIND)
+    if kind not in DEPTH_KINDS:
+        raise CornellFormatError(f"{path}: depth kind {kind!r} in the TIFF metadata is not one of {DEPTH_KINDS}")
     depth = depth.astype(np.float32)
     depth[~(np.isfinite(depth) & (depth > 0))] = np.nan
-    return depth
+    return depth, kind
 
 
-def range_to_depth(range_map: np.ndarray, K: Intrinsics) -> np.ndarray:
-    """Range (Euclidean distance from the camera centre, metres, ``H×W``) → optical-axis depth ``z`` (metres).
-
-    ``z = r / sqrt(1 + ((u - cx) / fx)² + ((v - cy) / fy)²)`` for pixel ``(u = col, v = row)`` under the
-    pinhole ``K``. The shared Cornell ``d.tiff`` files store range (see the module docstring). float32 out,
-    NaN stays NaN.
-    """
-    r = np.asarray(range_map, dtype=np.float64)
-    rows, cols = np.indices(r.shape)
-    scale = np.sqrt(1.0 + ((cols - K.cx) / K.fx) ** 2 + ((rows - K.cy) / K.fy) ** 2)
-    return (r / scale).astype(np.float32)
-
-
-def _encode_tiff(depth: np.ndarray) -> bytes:
+def _encode_tiff(depth: np.ndarray, kind: str) -> bytes:
     buf = io.BytesIO()
-    tifffile.imwrite(buf, np.asarray(depth, dtype=np.float32))
+    tifffile.imwrite(buf, np.asarray(depth, dtype=np.float32), metadata={"depth": kind})
     return buf.getvalue()
 
 
@@ -678,8 +678,9 @@ def _nominal_intrinsics(shape: tuple[int, int]) -> Intrinsics:
 def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | None = None) -> Frame:
     """Read one image of a Cornell-layout root as a :class:`~grasplib.frame.Frame`.
 
-    ``rgb`` from ``pcdNNNNr.png`` (BGR → RGB). ``depth`` float32 metres from ``pcdNNNNd.tiff`` when present,
-    else from the point cloud ``pcdNNNN.txt`` (optical-axis depth, :func:`point_cloud_camera`), else ``None``.
+    ``rgb`` from ``pcdNNNNr.png`` (BGR → RGB). ``depth`` float32 metres from ``pcdNNNNd.tiff`` when present
+    (``depth_kind`` from its metadata, untagged = ``"range"``: :func:`read_depth_tiff`), else from the point
+    cloud ``pcdNNNN.txt`` (optical-axis depth, ``"z"``: :func:`point_cloud_camera`), else ``None``.
     ``K`` fitted to the point cloud when there is one, else the nominal Kinect v1 intrinsics
     (:data:`camera.KINECT_V1`). ``positives`` / ``negatives`` from ``cpos.txt`` / ``cneg.txt`` (an absent file
     means none; it is listed in ``meta["missing"]``). ``background`` the empty-scene Frame (RGB only) named by
@@ -705,7 +706,7 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
     rgb = _read_png(files["rgb"])
     shape = rgb.shape[:2]
     meta: dict = {"image_id": image_id}
-    K, depth, depth_source = _nominal_intrinsics(shape), None, None
+    K, depth, depth_source, depth_kind = _nominal_intrinsics(shape), None, None, "z"
     meta["intrinsics"] = "kinect_v1_nominal"
     if files["point_cloud"].exists():
         points, pixel_index = read_point_cloud(files["point_cloud"], shape)
@@ -714,11 +715,12 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
         except CornellFormatError as e:
             raise CornellFormatError(f"{files['point_cloud']}: {e}") from None
         K, depth_source = cam.K, "point_cloud"
+        depth_kind = "range" if cam.frame == "range" else "z"
         meta.update(
             intrinsics="point_cloud", point_cloud_frame=cam.frame, point_cloud_rms_px=round(cam.rms_px, 4)
         )
     if files["depth"].exists():
-        depth, depth_source = read_depth_tiff(files["depth"], shape), "d.tiff"
+        (depth, depth_kind), depth_source = read_depth_tiff(files["depth"], shape), "d.tiff"
     labels, skipped, missing = {}, [], []
     for role in ("positives", "negatives"):
         if files[role].exists():
@@ -760,6 +762,7 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
         negatives=labels["negatives"],
         background=background,
         meta=meta,
+        depth_kind=depth_kind,
     )
 
 
@@ -777,8 +780,9 @@ def write_frame(root: Path | str, frame: Frame, image_id: int, point_cloud: bool
 
     Writes ``ROOT/NN/pcdNNNNr.png`` (lossless), ``cpos.txt`` / ``cneg.txt`` (``repr`` precision: read back bit
     for bit; empty files when there are no rectangles), and when ``frame.depth`` is not None ``pcdNNNNd.tiff``
-    (float32 metres, tifffile) plus, if ``point_cloud``, ``pcdNNNN.txt`` (PCD v0.7 ascii, millimetres, optical
-    camera frame of ``frame.K``, pixels with NaN or non-positive depth omitted). A depth or point-cloud file
+    (float32 metres as they are, tagged with ``frame.depth_kind`` in tifffile's metadata) plus, if
+    ``point_cloud``, ``pcdNNNN.txt`` (PCD v0.7 ascii, millimetres, optical camera frame of ``frame.K``, pixels
+    with NaN or non-positive depth omitted). A depth or point-cloud file
     left from an earlier write of the same id that this frame does not have is removed. If
     ``frame.background`` is set it is written with :func:`write_background` under ``frame.meta["background"]``
     (default ``pcdb_NNNN``); the link from image to background and the object id / name are the index's job:
@@ -800,12 +804,12 @@ def write_frame(root: Path | str, frame: Frame, image_id: int, point_cloud: bool
     _atomic_write(out["negatives"], format_rectangles(frame.negatives).encode("ascii"))
     depth_path, pcd_path = Path(f"{stem}d.tiff"), Path(f"{stem}.txt")
     if frame.depth is not None:
-        _atomic_write(depth_path, _encode_tiff(frame.depth))
+        _atomic_write(depth_path, _encode_tiff(frame.depth, frame.depth_kind))
         out["depth"] = depth_path
     else:
         depth_path.unlink(missing_ok=True)
     if frame.depth is not None and point_cloud:
-        _atomic_write(pcd_path, format_point_cloud(frame.depth, frame.K).encode("ascii"))
+        _atomic_write(pcd_path, format_point_cloud(frame.depth_as("z"), frame.K).encode("ascii"))
         out["point_cloud"] = pcd_path
     else:
         pcd_path.unlink(missing_ok=True)

@@ -1,13 +1,13 @@
 """``python -m grasplib inspect ROOT``: describe a Cornell-layout folder as one JSON object.
 
 Reads every image of ``ROOT`` with :func:`grasplib.datasets.cornell.read_frame` (so every file is checked) and
-prints, with sorted keys: ``images``, ``images_with_depth`` (and ``depth_sources``), ``positive_rectangles``,
-``negative_rectangles``, ``skipped_rectangles`` (``count`` and ``where``: ``{file, line, reason}`` with files
-relative to ``ROOT``), ``missing_label_files``, ``label_files_without_image``, ``objects`` (``count`` of
-distinct object ids among the images, ``names`` id → name from ``z.txt``, ``images_without_object``),
-``backgrounds`` (``count`` of distinct background images found, ``images_with_background``, ``missing`` names
-that ``z.txt`` / ``backgroundMapping.txt`` give but whose image is absent). Malformed input exits with status
-2 and the reader's message (file, line, problem) on stderr.
+prints, with sorted keys: ``images``, ``images_with_depth`` (and ``depth_sources``, ``depth_kinds``),
+``positive_rectangles``, ``negative_rectangles``, ``skipped_rectangles`` (``count`` and ``where``: ``{file, line,
+reason}`` with files relative to ``ROOT``), ``missing_label_files``, ``label_files_without_image``, ``objects``
+(``count`` of distinct object ids among the images, ``names`` id → name from ``z.txt``, ``images_without_object``),
+``backgrounds`` (``count`` of distinct background images found, ``images_with_background``, ``missing`` names that
+``z.txt`` / ``backgroundMapping.txt`` give but whose image is absent). Malformed input exits with status 2 and the
+reader's message (file, line, problem) on stderr.
 """
 
 from __future__ import annotations
@@ -44,6 +44,7 @@ def describe(root: Path | str) -> dict:
     index = cornell.read_index(root)
     n_depth, n_pos, n_neg = 0, 0, 0
     depth_sources: Counter = Counter()
+    depth_kinds: Counter = Counter()
     skipped, missing_labels = [], []
     names: dict[int, str | None] = {}
     without_object = 0
@@ -56,6 +57,7 @@ def describe(root: Path | str) -> dict:
         if frame.depth is not None:
             n_depth += 1
             depth_sources[meta["depth_source"]] += 1
+            depth_kinds[frame.depth_kind] += 1
         n_pos += len(frame.positives)
         n_neg += len(frame.negatives)
         skipped += [{"file": f, "line": line, "reason": reason} for f, line, reason in meta["skipped"]]
@@ -74,6 +76,7 @@ def describe(root: Path | str) -> dict:
         "images": len(ids),
         "images_with_depth": n_depth,
         "depth_sources": dict(depth_sources),
+        "depth_kinds": dict(depth_kinds),
         "positive_rectangles": n_pos,
         "negative_rectangles": n_neg,
         "skipped_rectangles": {"count": len(skipped), "where": skipped},

@@ -37,6 +37,7 @@ from .. import paths
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
 FORMAT = 4  # 2: negatives rest on max_tries failures; 3: near-miss candidates; 4: Good grades confirmed
+EXPORT_FORMAT = 2  # of the Cornell-layout export; 2: d.tiff tagged with its depth kind ("z")
 UPGRADABLE = {3}  # older record formats the build brings up to date (by confirming their Goods), not relabels
 
 
@@ -392,7 +393,7 @@ def ensure_exported(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, progress:
     out = Path(out)
     files = sorted((Path(root) / "scenes").glob("*.json.gz"))
     stamp = json.dumps({"scenes": [[f.name, f.stat().st_size] for f in files], "require_quota": require_quota,
-                        "point_cloud": point_cloud, "format": FORMAT}, sort_keys=True)
+                        "point_cloud": point_cloud, "format": FORMAT, "export": EXPORT_FORMAT}, sort_keys=True)
     stamp_file = out / ".source.json"
     if stamp_file.is_file() and stamp_file.read_text() == stamp and (out / "z.txt").is_file():
         return out
