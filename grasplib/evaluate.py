@@ -118,6 +118,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     Returns
     -------
     dict with ``accuracy`` ``{point, rectangle, cornell}`` (fractions, ``None`` when nothing was evaluated),
+    ``accuracy_wilson95`` (each one's 95 % Wilson interval ``[low, high]``: a few dozen images leave ±10 points),
     ``correct`` (counts), ``top_k`` ``{rectangle, cornell}`` → ``{k: fraction}`` for ``k`` in :data:`TOP_K` (an
     image counts when one of the detector's ``k`` best rectangles is correct: how much a better ranking of the
     same rectangles could gain), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
@@ -171,7 +172,10 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in ("point", "rectangle", "cornell")}
     top_k = {m: {str(k): (round(sum(r is not None and r < k for r in rs) / evaluated, 4) if evaluated else None)
                  for k in TOP_K} for m, rs in ranks.items()}
-    out = {"accuracy": acc, "correct": dict(sorted(correct.items())), "top_k": top_k, "images_evaluated": evaluated,
+    wilson = {k: ([round(b, 4) for b in metrics.wilson_interval(correct[k], evaluated)] if evaluated else None)
+              for k in acc}
+    out = {"accuracy": acc, "accuracy_wilson95": wilson, "correct": dict(sorted(correct.items())), "top_k": top_k,
+           "images_evaluated": evaluated,
            "images_skipped": dict(sorted(skipped.items())), "no_detection": none,
            "metrics": {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}}
     if unreadable:

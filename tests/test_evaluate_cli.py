@@ -52,6 +52,8 @@ def test_evaluate_prints_one_json_object_and_saves_a_model_for_detect(folders, t
     assert res["train_images"] == 3 and res["images_evaluated"] == 2 and res["images_skipped"] == {}
     assert set(res["accuracy"]) == {"point", "rectangle", "cornell"}
     assert all(0.0 <= v <= 1.0 for v in res["accuracy"].values())
+    for k, (lo, hi) in res["accuracy_wilson95"].items():
+        assert lo <= res["accuracy"][k] <= hi and hi - lo > 0.3  # two test images: a wide interval
     assert "20 px" in res["metrics"]["point"]
     assert model.is_file()
     drawn = tmp_path / "drawn.png"
