@@ -7,8 +7,10 @@ and ``|G ∩ G*| / |G| ≥ 0.5``) and the Cornell metric (angle < 30° and Jacca
 the images skipped with the reason (no positive label; no depth for a method that needs it; a malformed file or an
 unusable depth map, listed under ``unreadable`` with the file and the problem, so that one bad image of a large test
 folder costs that image and not the run — ``--strict`` stops at it instead). A malformed *training* image always
-stops the run, naming the file: nothing has been computed yet. The notebooks call :func:`train_frames` and
-:func:`evaluate_frames` directly, so the command and the tables count the same way.
+stops the run, naming the file: nothing has been computed yet. When the test folder's ``z.txt`` names the objects,
+``by_object_name`` gives the accuracies per object name and their unweighted mean, as the rows and the "Average" of
+Jiang's Table I. The notebooks call :func:`train_frames` and :func:`evaluate_frames` directly, so the command and
+the tables count the same way.
 
 ``--split FILE --root DIR`` (instead of ``--train``/``--test``) runs k-fold cross-validation over one Cornell
 folder with a committed split file (``data/splits/cornell_object_wise_5fold.txt``): each fold trains on the other
@@ -122,8 +124,8 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     ``correct`` (counts), ``top_k`` ``{rectangle, cornell}`` → ``{k: fraction}`` for ``k`` in :data:`TOP_K` (an
     image counts when one of the detector's ``k`` best rectangles is correct: how much a better ranking of the
     same rectangles could gain), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
-    ``metrics`` (the protocol of each metric) and, if ``per_image``, ``per_image`` ``[{image_id, point,
-    rectangle, cornell, rectangle_rank, cornell_rank}]``, a rank being the 0-based position of the first correct
+    ``metrics`` (the protocol of each metric) and, if ``per_image``, ``per_image`` ``[{image_id, object_name,
+    point, rectangle, cornell, rectangle_rank, cornell_rank}]``, a rank being the 0-based position of the first correct
     rectangle (``None``: none of them is).
     """
     skipped: Counter = Counter()
@@ -163,7 +165,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
         for k, r in rank.items():
             ranks[k].append(r)
         if per_image:
-            rows.append({"image_id": f.meta.get("image_id"), **ok,
+            rows.append({"image_id": f.meta.get("image_id"), "object_name": f.meta.get("object_name"), **ok,
                          "rectangle_rank": rank["rectangle"], "cornell_rank": rank["cornell"]})
     for u in unreadable:
         print(f"warning: skipped test image {u.image_id}: {u.error}", file=sys.stderr)
@@ -398,7 +400,14 @@ def run(args: argparse.Namespace) -> int:
               "train": [paths.relative(d) for d in args.train], "test": paths.relative(args.test),
               "train_images": len(train), "train_images_unlabelled": n_train_unlabelled,
               "train_skipped": getattr(det, "summary", {}).get("skipped", {}),
-              **evaluate_frames(det, test, args.point_threshold, args.per_image, strict=args.strict)}
+              **evaluate_frames(det, test, args.point_threshold, per_image=True, strict=args.strict)}
+    rows = result.pop("per_image")
+    if args.per_image:
+        result["per_image"] = rows
+    named = [r for r in rows if r["object_name"] is not None]
+    if named:  # as the rows of Jiang's Table I, whose "Average" is the mean over categories
+        s = summarise({"images": named})
+        result["by_object_name"] = {k: s[k] for k in ("images", "groups", "mean_over_groups")}
     if args.save_model:
         det.save(Path(args.save_model))
         result["model"] = paths.relative(args.save_model)

@@ -38,7 +38,9 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 @pytest.fixture(scope="module")
 def folders(tmp_path_factory):
     base = tmp_path_factory.mktemp("cornell")
-    return _link(base / "train", ["0100", "0102", "0106"]), _link(base / "test", ["0110", "1000"])
+    test = _link(base / "test", ["0110", "1000"])
+    (test / "z.txt").symlink_to(ROOT / "z.txt")  # names the objects
+    return _link(base / "train", ["0100", "0102", "0106"]), test
 
 
 def test_evaluate_prints_one_json_object_and_saves_a_model_for_detect(folders, tmp_path):
@@ -55,6 +57,9 @@ def test_evaluate_prints_one_json_object_and_saves_a_model_for_detect(folders, t
     for k, (lo, hi) in res["accuracy_wilson95"].items():
         assert lo <= res["accuracy"][k] <= hi and hi - lo > 0.3  # two test images: a wide interval
     assert "20 px" in res["metrics"]["point"]
+    by = res["by_object_name"]  # pcd0110 and pcd1000 are of two objects that z.txt names
+    assert by["images"] == 2 and len(by["groups"]) == 2
+    assert by["mean_over_groups"]["cornell"] == pytest.approx(np.mean([g["cornell"] for g in by["groups"].values()]))
     assert model.is_file()
     drawn = tmp_path / "drawn.png"
     det = _run("detect", "--model", str(model), "--rgb", str(test / "pcd0110r.png"), "--top", "3",
