@@ -38,6 +38,10 @@ Protocol choices (each stated in the model file's metadata):
 * **Labels at angles between the 15° steps** are featurised at the nearest of the 12 orientations (≤ 7.5° off).
 * Features are divided by their standard deviation on the training rectangles before SVM-rank (an exact rescaling
   of the per-pixel scores); ``C`` is chosen by grouped 3-fold cross-validation over the training images.
+* **Depth kind.** An RGB-D model records whether its training depth was range (the Cornell ``d.tiff`` files) or z
+  along the axis (point clouds, renders) and converts a frame of the other kind before its features
+  (``Frame.depth_as``): the absolute depth statistics differ by about 1 % at the objects, enough to change the top
+  rectangle of 42 of the 49 real images (notebook 04).
 """
 
 from __future__ import annotations
