@@ -211,6 +211,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"point-metric distance in pixels (default {POINT_THRESHOLD_PX:g})")
     p.add_argument("--save-model", metavar="FILE", help="also save the trained model here (for `detect`)")
     p.add_argument("--per-image", action="store_true", help="include each test image's result")
+    p.add_argument("--inner", type=int, default=0, metavar="K",
+                   help="with --split: never test on the held-out folds; an object-wise K-fold inside each fold's "
+                        "training images instead (the development protocol for choosing a change)")
     p.add_argument("--strict", action="store_true",
                    help="stop at the first test image that cannot be read or used (default: skip it, warn, and "
                         "list it under 'unreadable' with the problem; malformed training images always stop)")
@@ -236,13 +239,18 @@ def object_share(frames: list[Frame], objects: list, share: float, seed: int = 0
 
 
 def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 0,
-             point_threshold: float = POINT_THRESHOLD_PX, train_share: float = 1.0) -> dict:
+             point_threshold: float = POINT_THRESHOLD_PX, train_share: float = 1.0, inner: int = 0) -> dict:
     """k-fold cross-validation of ``method`` over the images of ``root`` listed in ``split_file``; with
     ``train_share`` < 1 each fold trains on that share of its training objects (:func:`object_share`).
 
-    Returns the JSON-ready dict: per fold the :func:`evaluate_frames` result (with ``per_image``) and the training
-    summary, and ``images`` — every evaluated image's ``{image_id, object_id, object_name, fold, point, rectangle,
-    cornell}``, sorted by image id.
+    With ``inner`` = k' ≥ 2 the held-out folds are never touched: inside each fold's *training* images an
+    object-wise k'-fold (:func:`grasplib.datasets.splits.object_wise`, seed 0) trains on k' − 1 parts and tests on
+    the last, so every training image of every fold is tested once by a model that never saw its object. This is
+    the development protocol on which a change is chosen before it meets the held-out images.
+
+    Returns the JSON-ready dict: per fold (per inner fold) the :func:`evaluate_frames` result (with ``per_image``)
+    and the training summary, and ``images`` — every evaluated image's ``{image_id, object_id, object_name, fold,
+    point, rectangle, cornell}`` (and ``inner_fold``), sorted by image id (by fold, then id, with ``inner``).
     """
     from .datasets import cornell, splits
 
@@ -257,20 +265,29 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
     index = cornell.read_index(root)
     out = {"method": method, "seed": seed, "root": paths.relative(root), "split": paths.relative(split_file),
            "train_share": train_share, "folds": [], "images": []}
+    if inner:
+        out["inner"] = inner
     for k, (train_ids, test_ids) in enumerate(folds):
         ids = sorted(int(i) for i in train_ids)
-        train = object_share([frames[i] for i in ids], [object_ids.get(i) for i in ids], train_share, seed)
-        det = train_frames(method, train, seed=seed)
-        res = evaluate_frames(det, [frames[int(i)] for i in sorted(test_ids)], point_threshold, per_image=True)
-        out["folds"].append({"fold": k, "train_images": len(train), "test_images": len(test_ids),
-                             "summary": getattr(det, "summary", {}),
-                             **{key: v for key, v in res.items() if key != "per_image"}})
-        for row in res["per_image"]:
-            i = int(row["image_id"])
-            entry = index.get(i)
-            out["images"].append({**row, "image_id": i, "fold": k, "object_id": object_ids.get(i),
-                                  "object_name": getattr(entry, "object_name", None)})
-    out["images"].sort(key=lambda r: r["image_id"])
+        if inner:  # the fold's training images only, split again by object
+            jobs = [(j, tr, te) for j, (tr, te) in enumerate(
+                splits.object_wise(ids, [object_ids[i] for i in ids], k=inner))]
+        else:
+            jobs = [(None, ids, sorted(int(i) for i in test_ids))]
+        for j, tr, te in jobs:
+            train = object_share([frames[i] for i in tr], [object_ids.get(i) for i in tr], train_share, seed)
+            det = train_frames(method, train, seed=seed)
+            res = evaluate_frames(det, [frames[i] for i in te], point_threshold, per_image=True)
+            where = {"fold": k} if j is None else {"fold": k, "inner_fold": j}
+            out["folds"].append({**where, "train_images": len(train), "test_images": len(te),
+                                 "summary": getattr(det, "summary", {}),
+                                 **{key: v for key, v in res.items() if key != "per_image"}})
+            for row in res["per_image"]:
+                i = int(row["image_id"])
+                entry = index.get(i)
+                out["images"].append({**row, **where, "image_id": i, "object_id": object_ids.get(i),
+                                      "object_name": getattr(entry, "object_name", None)})
+    out["images"].sort(key=lambda r: (r["fold"], r["image_id"]) if inner else r["image_id"])
     out["metrics"] = {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}
     return out
 
@@ -372,10 +389,15 @@ def run(args: argparse.Namespace) -> int:
         _emit(sim_holdout(args.method, args.training, args.kind, args.root, args.seed, args.point_threshold,
                           args.save_model, args.train_share), args.out)
         return 0
+    if args.inner and not args.split:
+        raise UserError("--inner needs --split (and --root)")
     if args.split:
         if not args.root or args.train or args.test:
             raise UserError("--split needs --root and excludes --train/--test")
-        result = crossval(args.method, args.root, args.split, args.seed, args.point_threshold, args.train_share)
+        if args.inner and args.inner < 2:
+            raise UserError(f"--inner needs at least 2 folds, got {args.inner}")
+        result = crossval(args.method, args.root, args.split, args.seed, args.point_threshold, args.train_share,
+                          args.inner)
         _emit(result, args.out)
         return 0
     if not args.train or not args.test:

@@ -1,0 +1,43 @@
+"""k-fold cross-validation over the shared Cornell images with the committed split, and its inner (development)
+folds, which never test on a held-out image."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+
+import pytest
+
+from grasplib import evaluate, paths
+from grasplib.cli import UserError
+from grasplib.datasets import splits
+
+ROOT = paths.cornell_root()
+SPLIT = paths.REPO / "data" / "splits" / "cornell_object_wise_5fold.txt"
+
+
+def test_inner_folds_test_each_training_image_of_each_fold_once_and_never_a_held_out_one():
+    folds, objects = splits.read_splits(SPLIT)
+    res = evaluate.crossval("oracle", ROOT, SPLIT, inner=2)  # the oracle needs no training: only the bookkeeping
+    assert res["inner"] == 2 and len(res["folds"]) == 2 * len(folds)
+    tested = defaultdict(list)
+    inner_of_object = defaultdict(set)
+    for row in res["images"]:
+        tested[row["fold"]].append(row["image_id"])
+        inner_of_object[row["fold"], row["object_id"]].add(row["inner_fold"])
+    labelled = {int(f.meta["image_id"]) for f in evaluate.labelled(evaluate.read_folder(ROOT))[0]}
+    for k, (train_ids, test_ids) in enumerate(folds):
+        assert sorted(tested[k]) == sorted(set(train_ids) & labelled)  # each once, and only training images
+        assert not set(tested[k]) & set(test_ids)
+    assert all(len(v) == 1 for v in inner_of_object.values())  # an object's images share one inner test fold
+    plain = evaluate.crossval("oracle", ROOT, SPLIT)
+    assert "inner" not in plain and sorted(r["image_id"] for r in plain["images"]) == sorted(labelled)
+
+
+def test_inner_needs_a_split_and_two_folds():
+    args = evaluate.argparse.Namespace(method="oracle", sim=False, split=None, root=None, train=None, test=None,
+                                       inner=3, train_share=1.0)
+    with pytest.raises(UserError, match="--inner needs --split"):
+        evaluate.run(args)
+    args.split, args.root, args.inner = str(SPLIT), str(ROOT), 1
+    with pytest.raises(UserError, match="at least 2"):
+        evaluate.run(args)
