@@ -133,9 +133,14 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     rows, evaluated, none = [], 0, 0
     ranks: dict[str, list] = {"rectangle": [], "cornell": []}
     unreadable: list[Unreadable] = []
+
+    def skip(u: Unreadable) -> None:  # warned about at once: a long run shows its bad images as it meets them
+        unreadable.append(u)
+        print(f"warning: skipped test image {u.image_id}: {u.error}", file=sys.stderr)
+
     for f in frames:
         if isinstance(f, Unreadable):
-            unreadable.append(f)
+            skip(f)
             continue
         if len(f.positives) == 0:
             skipped["no positive label"] += 1
@@ -152,7 +157,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
         except ValueError as e:
             if strict:
                 raise
-            unreadable.append(Unreadable(f.meta.get("image_id"), str(e)))
+            skip(Unreadable(f.meta.get("image_id"), str(e)))
             continue
         evaluated += 1
         if len(d) == 0:
@@ -167,8 +172,6 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
         if per_image:
             rows.append({"image_id": f.meta.get("image_id"), "object_name": f.meta.get("object_name"), **ok,
                          "rectangle_rank": rank["rectangle"], "cornell_rank": rank["cornell"]})
-    for u in unreadable:
-        print(f"warning: skipped test image {u.image_id}: {u.error}", file=sys.stderr)
     if unreadable:
         skipped[UNREADABLE] = len(unreadable)
     acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in ("point", "rectangle", "cornell")}
