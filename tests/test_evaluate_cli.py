@@ -135,3 +135,24 @@ def test_a_test_image_the_detector_cannot_use_is_skipped_and_named_unless_strict
     assert res["unreadable"][0]["image_id"] == 101 and "no valid pixel" in res["unreadable"][0]["error"]
     with pytest.raises(ValueError, match="'101'.*no valid pixel"):
         evaluate.evaluate_frames(model, [blank, good])
+
+
+def _as_z(frame):
+    return dataclasses.replace(frame, depth=frame.depth_as("z"), depth_kind="z")
+
+
+def test_detect_reads_a_depth_tiff_of_either_kind_and_depth_kind_overrides_its_tag(tmp_path):
+    model = paths.DATA / "models" / "jiang2011-two-step-rgbd.npz"  # trained on range
+    frame = cornell.read_frame(ROOT, 110)
+    cornell.write_frame(tmp_path, _as_z(frame), 110, point_cloud=False)  # a d.tiff tagged z
+    rgb = str(ROOT / "01" / "pcd0110r.png")
+
+    def top(depth: Path, *extra: str) -> list:
+        out = _run("detect", "--model", str(model), "--rgb", rgb, "--depth", str(depth), "--top", "1", *extra)
+        assert out.returncode == 0, out.stderr
+        return json.loads(out.stdout)["rectangles"][0]["corners"]
+
+    as_range = top(ROOT / "01" / "pcd0110d.tiff")
+    z_tiff = tmp_path / "01" / "pcd0110d.tiff"
+    assert top(z_tiff) == as_range  # read as z from its tag, converted back by the model
+    assert top(z_tiff, "--depth-kind", "range") != as_range  # z values taken for range: another rectangle
