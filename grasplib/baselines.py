@@ -167,7 +167,8 @@ class RandomCandidate(_Baseline):
         cands = np.zeros((0, 5))
         if frame.depth is not None:
             _, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
-            found = sample_candidates(frame.depth, labels.astype(np.int32), frame.K, rng,
+            # the sampler deprojects: it needs depth along the axis, whatever kind the frame holds
+            found = sample_candidates(frame.depth_as("z"), labels.astype(np.int32), frame.K, rng,
                                       CandidateConfig(min_pixels=30))
             cands = np.array([c["rect"] for c in found], float).reshape(-1, 5)
         if len(cands) == 0:

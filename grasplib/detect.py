@@ -93,6 +93,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.top < 1:
         raise UserError(f"--top must be at least 1, got {args.top}")
+    if args.depth_kind and not args.depth:
+        raise UserError("--depth-kind says what a --depth TIFF holds: give --depth X.tiff")
     det = load_detector(Path(args.model))
     frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind)
     if getattr(det, "needs_depth", False) and not frame.has_depth:
