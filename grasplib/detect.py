@@ -18,6 +18,7 @@ from . import models, paths
 from . import rectangles as rect
 from .camera import DEPTH_KINDS, KINECT_V1, Intrinsics
 from .cli import UserError
+from .datasets.depth_files import DEFAULT_UNIT
 from .frame import Frame
 
 
@@ -40,12 +41,15 @@ def load_detector(path: Path | str):
         raise UserError(str(e)) from None
 
 
-def read_image(rgb_path: Path, depth_path: Path | None, depth_kind: str | None = None) -> Frame:
-    """A Frame from an RGB image file and an optional float32 depth TIFF (metres) of ``depth_kind`` (default:
-    what the TIFF says, untagged = ``"range"`` as the Cornell ``d.tiff`` files); errors name the file."""
+def read_image(rgb_path: Path, depth_path: Path | None, depth_kind: str | None = None,
+               depth_unit: float | None = None) -> Frame:
+    """A Frame from an RGB image file and an optional depth file of any format
+    :func:`grasplib.datasets.depth_files.read_depth_file` reads (a float TIFF of metres, a 16-bit PNG or TIFF
+    of ``depth_unit`` m steps, a ``.npy``, a Cornell point cloud), of ``depth_kind`` (default: what the file
+    says or its format's convention); errors name the file."""
     import cv2
 
-    from .datasets import cornell
+    from .datasets import depth_files
 
     if not rgb_path.is_file():
         raise UserError(f"{rgb_path} does not exist")
@@ -53,17 +57,17 @@ def read_image(rgb_path: Path, depth_path: Path | None, depth_kind: str | None =
     if bgr is None:
         raise UserError(f"{rgb_path} is not a readable image")
     rgb = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-    depth, kind = None, "z"
-    if depth_path is not None:
-        if not depth_path.is_file():
-            raise UserError(f"{depth_path} does not exist")
-        try:
-            depth, kind = cornell.read_depth_tiff(depth_path, rgb.shape[:2])
-        except cornell.CornellFormatError as e:
-            raise UserError(str(e)) from None
     h, w = rgb.shape[:2]
     K = KINECT_V1 if (w, h) == (KINECT_V1.width, KINECT_V1.height) else Intrinsics.from_fov(w, h, 43.0)
-    return Frame(rgb=rgb, depth=depth, K=K, meta={"image_id": rgb_path.stem}, depth_kind=depth_kind or kind)
+    depth, kind, meta = None, "z", {"image_id": rgb_path.stem}
+    if depth_path is not None:
+        try:
+            d = depth_files.read_depth_file(depth_path, (h, w), depth_unit)
+        except depth_files.DepthFileError as e:
+            raise UserError(str(e)) from None
+        depth, kind, K = d.depth, d.kind, d.K or K
+        meta["depth_units"] = d.units
+    return Frame(rgb=rgb, depth=depth, K=K, meta=meta, depth_kind=depth_kind or kind)
 
 
 def rectangles_json(corners: np.ndarray, scores: np.ndarray) -> list[dict]:
@@ -82,10 +86,16 @@ def rectangles_json(corners: np.ndarray, scores: np.ndarray) -> list[dict]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", required=True, metavar="FILE", help="a model saved by `evaluate --save-model`")
     p.add_argument("--rgb", required=True, metavar="X.png", help="the RGB image")
-    p.add_argument("--depth", metavar="X.tiff", help="float32 depth in metres, same size (RGB-D methods)")
+    p.add_argument("--depth", metavar="X.tiff",
+                   help="the depth map, same size as the image (RGB-D methods): a float TIFF of metres (as the "
+                        "Cornell d.tiff files), a 16-bit PNG or TIFF of --depth-unit steps (as depth cameras "
+                        "write them), a .npy (float metres or integer steps) or a Cornell point cloud pcdNNNN.txt")
+    p.add_argument("--depth-unit", type=float, metavar="M",
+                   help=f"metres per step of an integer depth image (default {DEFAULT_UNIT:g}: millimetres)")
     p.add_argument("--depth-kind", choices=DEPTH_KINDS,
                    help="what the depth values measure: z (along the optical axis) or range (from the camera "
-                        "centre); default: the TIFF's own tag, else range, as the Cornell d.tiff files")
+                        "centre); default: a float TIFF's own tag, else range, as the Cornell d.tiff files; z "
+                        "for a camera's integer image, a .npy or a point cloud")
     p.add_argument("--top", type=int, default=5, help="how many rectangles to print (default 5)")
     p.add_argument("--draw", metavar="OUT.png", help="draw the printed rectangles on the image into this file")
 
@@ -93,12 +103,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.top < 1:
         raise UserError(f"--top must be at least 1, got {args.top}")
-    if args.depth_kind and not args.depth:
-        raise UserError("--depth-kind says what a --depth TIFF holds: give --depth X.tiff")
+    for flag, given in (("--depth-kind", args.depth_kind), ("--depth-unit", args.depth_unit)):
+        if given is not None and not args.depth:
+            raise UserError(f"{flag} says how to read the --depth file: give --depth as well")
     det = load_detector(Path(args.model))
-    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind)
+    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind, args.depth_unit)
     if getattr(det, "needs_depth", False) and not frame.has_depth:
-        raise UserError(f"method {det.name} needs depth: pass --depth X.tiff")
+        raise UserError(f"method {det.name} needs depth: pass --depth (a depth TIFF, PNG, .npy or point cloud)")
     try:
         d = det.detect(frame)
     except ValueError as e:
@@ -106,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
     k = min(args.top, len(d))
     result = {"method": det.name, "image": paths.relative(args.rgb), "size": list(frame.shape),
               "depth": paths.relative(args.depth) if args.depth else None, "n_detected": len(d),
+              **({"depth_read_as": f"{frame.depth_kind}, {frame.meta['depth_units']}"} if args.depth else {}),
               "rectangles": rectangles_json(d.corners[:k], d.scores[:k])}
     if args.draw:
         import matplotlib

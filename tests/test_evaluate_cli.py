@@ -156,3 +156,27 @@ def test_detect_reads_a_depth_tiff_of_either_kind_and_depth_kind_overrides_its_t
     z_tiff = tmp_path / "01" / "pcd0110d.tiff"
     assert top(z_tiff) == as_range  # read as z from its tag, converted back by the model
     assert top(z_tiff, "--depth-kind", "range") != as_range  # z values taken for range: another rectangle
+
+
+def test_detect_reads_a_depth_cameras_16_bit_png_of_millimetres(tmp_path):
+    import cv2
+
+    model = paths.DATA / "models" / "jiang2011-two-step-rgbd.npz"  # trained on range d.tiff files
+    frame = cornell.read_frame(ROOT, 110)
+    png = tmp_path / "depth.png"  # as a depth camera writes it: z along the axis, uint16 millimetres, 0 = none
+    cv2.imwrite(str(png), np.nan_to_num(np.round(frame.depth_as("z") * 1000), nan=0).astype(np.uint16))
+    rgb = str(ROOT / "01" / "pcd0110r.png")
+
+    def detect(depth: Path, *extra: str) -> dict:
+        out = _run("detect", "--model", str(model), "--rgb", rgb, "--depth", str(depth), "--top", "1", *extra)
+        assert out.returncode == 0, out.stderr
+        return json.loads(out.stdout)
+
+    tiff = detect(ROOT / "01" / "pcd0110d.tiff")
+    camera = detect(png)
+    assert camera["depth_read_as"] == "z, integer × 0.001 m"
+    assert camera["rectangles"][0]["corners"] == tiff["rectangles"][0]["corners"]
+    bad = _run("detect", "--model", str(model), "--rgb", rgb, "--depth", str(png), "--depth-unit", "0")
+    assert bad.returncode == 2 and "depth.png" in bad.stderr and "positive number of metres" in bad.stderr
+    alone = _run("detect", "--model", str(model), "--rgb", rgb, "--depth-unit", "0.001")
+    assert alone.returncode == 2 and "--depth-unit" in alone.stderr
