@@ -28,7 +28,7 @@ def _commands(html: str) -> list[dict]:
 def _recorded_trial(path):
     setup = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=1.0))
     rec = mb.record(fps=10)
-    o = T.run_trial(T.SceneSpec((T.primitive("cube"),), seed=5), "oracle", setup, observer=rec.observer)
+    o = T.run_trial(T.TableSpec((T.primitive("cube"),), seed=5), "oracle", setup, observer=rec.observer)
     assert o.held and rec.frames > 20
     return rec, mb.export_html(rec, path)
 

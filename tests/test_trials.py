@@ -23,13 +23,13 @@ FAST = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=2.0))
 
 @pytest.mark.parametrize("method", ["oracle", "centroid-axis"])
 def test_a_graspable_box_is_picked_and_held(method):
-    o = T.run_trial(T.SceneSpec((T.primitive("small box"),), seed=5), method, FAST)
+    o = T.run_trial(T.TableSpec((T.primitive("small box"),), seed=5), method, FAST)
     assert (o.prediction_correct, o.reached, o.grasped, o.held, o.failure) == (True, True, True, True, ""), o
     assert o.target == "small box" and 0.04 < o.width <= 0.09
 
 
 def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
-    spec = T.SceneSpec((T.primitive("wide box"),), seed=5)
+    spec = T.TableSpec((T.primitive("wide box"),), seed=5)
     o = T.run_trial(spec, "centroid-axis", FAST)
     assert o.width > 0.08  # the rectangle asks for more than the gripper's 8 cm
     # the depth map shows the open pads would land on the box: the robot does not move
@@ -49,7 +49,7 @@ def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
 def test_an_object_without_depth_is_still_grasped_and_bare_table_is_refused():
     # a dark object: the sensor returns no depth on it (grasplib.sim.render); here the block's pixels are blanked
     # (a low one: the hand, which cannot see how tall it is, goes down as far as the fingers' paths allow)
-    scene = T.Scene.build(T.SceneSpec((T.primitive("long block"),), seed=5), FAST)
+    scene = T.Scene.build(T.TableSpec((T.primitive("long block"),), seed=5), FAST)
     kin = T.ikmod.Kinematics(FAST.robot)
     try:
         on_block = scene.frame.object_ids > 0
@@ -87,7 +87,7 @@ def test_a_rectangle_wider_than_the_hand_and_the_labels_margins_is_refused_befor
 
 
 def test_same_seed_twice_gives_identical_outcomes():
-    spec = T.SceneSpec((T.primitive("marker"),), seed=17)
+    spec = T.TableSpec((T.primitive("marker"),), seed=17)
     a = T.run_trial(spec, "random-candidate", FAST).to_dict()
     b = T.run_trial(spec, "random-candidate", FAST).to_dict()
     assert a == b
@@ -96,7 +96,7 @@ def test_same_seed_twice_gives_identical_outcomes():
 
 
 def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
-    scene = T.Scene.build(T.SceneSpec((T.primitive("cube"),), seed=2), FAST)
+    scene = T.Scene.build(T.TableSpec((T.primitive("cube"),), seed=2), FAST)
     kin = T.ikmod.Kinematics(FAST.robot)
     try:
         body = scene.bodies[0]
@@ -136,7 +136,7 @@ def test_an_approach_stopped_short_is_judged_by_how_close_it_got(monkeypatch):
     # the approach is a guarded move: something the robot does not watch (the table under a tilted pad) stops it,
     # and the reach check decides. Stopped at the very end of its last step, it closes and holds; stopped before
     # its first step, it is 10 cm short of the grasp and fails with the distance
-    spec = T.SceneSpec((T.primitive("cube"),), seed=1)
+    spec = T.TableSpec((T.primitive("cube"),), seed=1)
     n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
     monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, TIMEOUT, moved=True))
     o = T.run_trial(spec, "oracle", FAST)
@@ -151,7 +151,7 @@ def test_an_approach_stopped_by_a_touch_closes_there_only_when_it_is_at_the_gras
     # the hand is at the grasp, so it closes and holds; at the first step it is 10 cm short and the touch fails the
     # reaching. Without stop_on_contact the same touch at the grasp fails it too
     touch = "collision: robot touched body 2 with 2.0 N"
-    spec = T.SceneSpec((T.primitive("cube"),), seed=1)
+    spec = T.TableSpec((T.primitive("cube"),), seed=1)
     n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
     monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, touch, moved=True))
     o = T.run_trial(spec, "oracle", FAST)
@@ -175,7 +175,7 @@ def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
     # they would close 4.8 mm above it, on its top edge, and miss
     high = replace(FAST, trial=replace(FAST.trial, min_tcp_height=0.012))
     for seed in (0, 1):
-        spec = T.SceneSpec((THIN_BAR,), seed=seed)
+        spec = T.TableSpec((THIN_BAR,), seed=seed)
         o = T.run_trial(spec, "oracle", FAST)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         o = T.run_trial(spec, "oracle", high)
@@ -188,7 +188,7 @@ def test_a_flat_object_seen_by_a_tilted_camera_is_pinched_with_the_closing_line_
     tilted = replace(FAST, camera=replace(FAST.camera, eye=(0.19, 0.0, 0.70)))
     untouched = replace(tilted, trial=replace(tilted.trial, level_closing=False))
     for seed, failure in ((0, "missed"), (4, "timeout")):  # timeout: the lower fingertip stopped on the table
-        spec = T.SceneSpec((THIN_BAR,), seed=seed)
+        spec = T.TableSpec((THIN_BAR,), seed=seed)
         o = T.run_trial(spec, "oracle", tilted)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         assert T.run_trial(spec, "oracle", untouched).failure == failure
@@ -197,7 +197,7 @@ def test_a_flat_object_seen_by_a_tilted_camera_is_pinched_with_the_closing_line_
 def test_the_closing_line_is_levelled_only_at_the_tcps_floor():
     G = np.column_stack([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # a vertical closing line: kept
     np.testing.assert_array_equal(T._levelled(G), G)
-    scene = T.Scene.build(T.SceneSpec((T.primitive("small box"), T.primitive("lid")), seed=2), FAST)
+    scene = T.Scene.build(T.TableSpec((T.primitive("small box"), T.primitive("lid")), seed=2), FAST)
     try:
         f, off = scene.frame, replace(FAST.trial, level_closing=False)
         floored = turned = 0
@@ -232,12 +232,12 @@ def test_the_dataset_share_of_graspable_scenes_counts_what_the_novel_trials_take
 def test_unreachable_grasp_is_reported():
     far = replace(T.Setup(), robot=replace(T.Setup().robot, base_position=(-1.6, 0.0, 0.0)),
                   trial=FAST.trial)
-    o = T.run_trial(T.SceneSpec((T.primitive("cube"),), seed=1), "oracle", far)
+    o = T.run_trial(T.TableSpec((T.primitive("cube"),), seed=1), "oracle", far)
     assert o.failure == "unreachable" and "reach" in o.detail and not o.reached
 
 
 def test_table_clearing_removes_held_objects():
-    spec = T.SceneSpec((T.primitive("cube"), T.primitive("marker")), seed=3, spread=0.12)
+    spec = T.TableSpec((T.primitive("cube"), T.primitive("marker")), seed=3, spread=0.12)
     res = T.clear_table(spec, "oracle", FAST)
     assert res.n_objects == 2 and len(res.attempts) >= res.cleared
     assert res.cleared == sum(a.held for a in res.attempts)
@@ -245,7 +245,7 @@ def test_table_clearing_removes_held_objects():
 
 
 def test_labels_of_primitives_span_the_narrow_side():
-    scene = T.Scene.build(T.SceneSpec((T.primitive("long block"),), seed=4), FAST)
+    scene = T.Scene.build(T.TableSpec((T.primitive("long block"),), seed=4), FAST)
     try:
         f = scene.frame
         assert len(f.positives) == 3 and list(f.grades) == [2, 1, 1]  # across the 3 cm side only
@@ -345,7 +345,7 @@ def test_the_fingers_open_to_the_rectangle_width_before_the_approach(open_to):
         if stage == "approach":
             seen.append(scene.robot.finger_opening())
 
-    o = T.run_trial(T.SceneSpec((T.primitive("marker"),), seed=5), "oracle", setup, observer=observer)
+    o = T.run_trial(T.TableSpec((T.primitive("marker"),), seed=5), "oracle", setup, observer=observer)
     assert seen and o.width < 0.06  # a marker's label asks for much less than the gripper's 8 cm
     expected = o.width if open_to == "rectangle" else FAST.robot.max_opening
     assert abs(np.median(seen) - expected) < 0.004, (np.median(seen), expected)

@@ -216,9 +216,10 @@ def primitive(name: str) -> Primitive:
 
 
 @dataclass(frozen=True)
-class SceneSpec:
-    """A table-top scene: objects, and the seed that places them (random positions within ``spread`` m of
-    ``centre`` (m, the table centre by default), random yaw; kept ``min_gap`` m apart)."""
+class TableSpec:
+    """A table-top scene of the harness's :class:`Primitive` objects (a dataset scene is
+    :class:`grasplib.sim.scene.SceneSpec`): the objects, and the seed that places them (random positions within
+    ``spread`` m of ``centre`` (m, the table centre by default), random yaw; kept ``min_gap`` m apart)."""
 
     objects: tuple[Primitive, ...]
     seed: int = 0
@@ -298,7 +299,7 @@ def spawn_primitive(client, q: Primitive, xy, yaw: float) -> int:
     return body
 
 
-def place(spec: SceneSpec, rng: np.random.Generator, max_tries: int = 200) -> list[tuple[float, float, float]]:
+def place(spec: TableSpec, rng: np.random.Generator, max_tries: int = 200) -> list[tuple[float, float, float]]:
     """Random ``(x, y, yaw)`` per object, footprints (bounding circles) at least ``spec.min_gap`` apart.
 
     Raises ``ValueError`` if ``max_tries`` draws cannot place an object (the scene is too crowded).
@@ -549,14 +550,14 @@ class Scene:
         return [o.body for o in self.objects]
 
     @classmethod
-    def build(cls, spec: SceneSpec | CatalogueScene, setup: Setup = Setup()) -> Scene:
+    def build(cls, spec: TableSpec | CatalogueScene, setup: Setup = Setup()) -> Scene:
         """A fresh world, the robot at rest, the empty-table background image, then the objects (settled) and
         the scene image."""
         with quiet_native_stdout():
             return cls._build(spec, setup)
 
     @classmethod
-    def _build(cls, spec: SceneSpec | CatalogueScene | DatasetScene, setup: Setup) -> Scene:
+    def _build(cls, spec: TableSpec | CatalogueScene | DatasetScene, setup: Setup) -> Scene:
         rng = np.random.default_rng(spec.seed)
         world = create_world(setup.world)
         camera = EyeToHandCamera.from_config(setup.camera)
@@ -953,7 +954,7 @@ def _lifted(scene: Scene, bodies: list[int], z0: dict, config: TrialConfig) -> l
             if scene.world.client.getBasePositionAndOrientation(b)[0][2] - z0[b] >= config.held_fraction * config.lift]
 
 
-def run_trial(spec: SceneSpec | CatalogueScene, method: str, setup: Setup = Setup(), detector=None,
+def run_trial(spec: TableSpec | CatalogueScene, method: str, setup: Setup = Setup(), detector=None,
               observer: Callable[[Scene, str, float], None] | None = None) -> TrialOutcome:
     """One complete trial on a fresh scene: image → ``method``'s top rectangle → robot → outcome.
 
@@ -1015,7 +1016,7 @@ class ClearingOutcome:
         return 100.0 * self.cleared / self.n_objects if self.n_objects else 0.0
 
 
-def clear_table(spec: SceneSpec | CatalogueScene, method: str, setup: Setup = Setup(),
+def clear_table(spec: TableSpec | CatalogueScene, method: str, setup: Setup = Setup(),
                 max_consecutive_failures: int = 3, detector=None) -> ClearingOutcome:
     """Clear a table scene: each attempt images the scene, grasps with ``method``'s top rectangle, and a held
     object is removed; after each attempt the arm returns to rest. Attempts are capped at ``2 × objects + 3``."""
@@ -1048,13 +1049,13 @@ def clear_table(spec: SceneSpec | CatalogueScene, method: str, setup: Setup = Se
 # -- experiments and the command line ----------------------------------------------------------------------------
 
 
-def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) -> list[SceneSpec]:
+def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) -> list[TableSpec]:
     """``trials`` scenes per object, each with its own seed derived from ``seed`` (object-major order)."""
-    return [SceneSpec((q,), seed=seed * 100_000 + i * 1000 + k) for i, q in enumerate(objects)
+    return [TableSpec((q,), seed=seed * 100_000 + i * 1000 + k) for i, q in enumerate(objects)
             for k in range(trials)]
 
 
-def clearing_spec(n: int, seed: int, pool: tuple[Primitive, ...] = PRIMITIVES[:-2], max_draws: int = 20) -> SceneSpec:
+def clearing_spec(n: int, seed: int, pool: tuple[Primitive, ...] = PRIMITIVES[:-2], max_draws: int = 20) -> TableSpec:
     """A table-clearing scene of ``n`` distinct graspable primitives (``n ≤ len(pool)``), spread over
     ``±(0.12 + 0.012 n)`` m around a point 8 cm nearer the robot than the table centre (a top-down grasp 0.8 m
     from the base is at the limit of the Panda's reach); objects and placement are redrawn (up to ``max_draws``
@@ -1064,7 +1065,7 @@ def clearing_spec(n: int, seed: int, pool: tuple[Primitive, ...] = PRIMITIVES[:-
     for draw in range(max_draws):
         rng = np.random.default_rng([seed, draw])
         objs = tuple(pool[i] for i in rng.choice(len(pool), size=n, replace=False))
-        spec = SceneSpec(objs, seed=seed, spread=0.12 + 0.012 * n, min_gap=0.015, centre=(-0.08, 0.0))
+        spec = TableSpec(objs, seed=seed, spread=0.12 + 0.012 * n, min_gap=0.015, centre=(-0.08, 0.0))
         try:
             place(spec, np.random.default_rng(spec.seed))
             return spec
