@@ -217,12 +217,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--inner", type=int, default=0, metavar="K",
                    help="with --split: never test on the held-out folds; an object-wise K-fold inside each fold's "
                         "training images instead (the development protocol for choosing a change)")
+    p.add_argument("--repeats", type=int, default=1, metavar="R",
+                   help="with --split: run R times, seeds --seed, --seed + 1, …, and report each run's images "
+                        "correct with their mean and standard deviation (the training's own randomness)")
     p.add_argument("--strict", action="store_true",
                    help="stop at the first test image that cannot be read or used (default: skip it, warn, and "
                         "list it under 'unreadable' with the problem; malformed training images always stop)")
     p.add_argument("--train-share", type=float, default=1.0, metavar="F",
                    help="with --sim or --split: train on a seeded random share F of the training objects (a "
                         "learning curve; default 1)")
+
+
+def repeated(runs: list[dict]) -> dict:
+    """Several :func:`crossval` results of one protocol with different seeds, side by side: per metric the images
+    correct at the top in each run, their mean and sample standard deviation. The spread is the training's own
+    randomness (its random negatives and mined samples), against which a change's effect is to be read."""
+    n = {len(r["images"]) for r in runs}
+    if len(n) != 1:
+        raise ValueError(f"the runs evaluated different numbers of images: {sorted(n)}")
+    correct = {m: [sum(bool(row[m]) for row in r["images"]) for r in runs] for m in METRIC_PROTOCOL}
+    return {"method": runs[0]["method"], "seeds": [r["seed"] for r in runs], "images": n.pop(),
+            "correct": correct,
+            "correct_mean": {m: round(float(np.mean(v)), 2) for m, v in correct.items()},
+            "correct_sd": {m: round(float(np.std(v, ddof=1)), 2) for m, v in correct.items()},
+            "metrics": runs[0]["metrics"], "runs": runs}
 
 
 def object_share(frames: list[Frame], objects: list, share: float, seed: int = 0) -> list[Frame]:
@@ -399,10 +417,14 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--split needs --root and excludes --train/--test")
         if args.inner and args.inner < 2:
             raise UserError(f"--inner needs at least 2 folds, got {args.inner}")
-        result = crossval(args.method, args.root, args.split, args.seed, args.point_threshold, args.train_share,
-                          args.inner)
-        _emit(result, args.out)
+        if args.repeats < 1:
+            raise UserError(f"--repeats needs at least 1 run, got {args.repeats}")
+        runs = [crossval(args.method, args.root, args.split, args.seed + r, args.point_threshold, args.train_share,
+                         args.inner) for r in range(args.repeats)]
+        _emit(runs[0] if args.repeats == 1 else repeated(runs), args.out)
         return 0
+    if args.repeats != 1:
+        raise UserError("--repeats needs --split (and --root)")
     if not args.train or not args.test:
         raise UserError("give --train DIR (one or more) and --test DIR, or --split FILE --root DIR")
     if args.train_share != 1.0:

@@ -3,6 +3,8 @@ folds, which never test on a held-out image."""
 
 from __future__ import annotations
 
+import argparse
+import json
 from collections import defaultdict
 
 import pytest
@@ -34,10 +36,46 @@ def test_inner_folds_test_each_training_image_of_each_fold_once_and_never_a_held
 
 
 def test_inner_needs_a_split_and_two_folds():
-    args = evaluate.argparse.Namespace(method="oracle", sim=False, split=None, root=None, train=None, test=None,
+    args = argparse.Namespace(method="oracle", sim=False, split=None, root=None, train=None, test=None,
                                        inner=3, train_share=1.0)
     with pytest.raises(UserError, match="--inner needs --split"):
         evaluate.run(args)
     args.split, args.root, args.inner = str(SPLIT), str(ROOT), 1
     with pytest.raises(UserError, match="at least 2"):
         evaluate.run(args)
+
+
+def _parse(*argv: str):
+    parser = argparse.ArgumentParser()
+    evaluate.add_arguments(parser)
+    return parser.parse_args(list(argv))
+
+
+def test_repeats_run_the_protocol_with_successive_seeds_and_report_the_spread(capsys):
+    args = _parse("--method", "oracle", "--root", str(ROOT), "--split", str(SPLIT), "--repeats", "2", "--seed", "3")
+    assert evaluate.run(args) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["seeds"] == [3, 4] and [r["seed"] for r in res["runs"]] == [3, 4]
+    n = res["images"]
+    assert n == len(res["runs"][0]["images"]) > 0
+    # the oracle does not sample: both runs agree and the spread is zero
+    assert res["correct"]["rectangle"] == [n, n] and res["correct_sd"]["rectangle"] == 0
+
+
+def test_repeated_gives_each_runs_count_their_mean_and_sample_deviation():
+    def run(seed, hits):
+        return {"method": "m", "seed": seed, "metrics": {}, "images": [
+            {"point": h, "rectangle": h, "cornell": not h} for h in hits]}
+
+    res = evaluate.repeated([run(0, [True, True, False]), run(1, [True, False, False])])
+    assert res["correct"]["rectangle"] == [2, 1] and res["correct"]["cornell"] == [1, 2]
+    assert res["correct_mean"]["rectangle"] == 1.5 and res["correct_sd"]["rectangle"] == 0.71
+    with pytest.raises(ValueError, match="different numbers of images"):
+        evaluate.repeated([run(0, [True]), run(1, [True, False])])
+
+
+def test_repeats_need_a_split_and_one_run_at_least():
+    with pytest.raises(UserError, match="--repeats needs --split"):
+        evaluate.run(_parse("--method", "oracle", "--train", str(ROOT), "--test", str(ROOT), "--repeats", "2"))
+    with pytest.raises(UserError, match="at least 1 run"):
+        evaluate.run(_parse("--method", "oracle", "--root", str(ROOT), "--split", str(SPLIT), "--repeats", "0"))
