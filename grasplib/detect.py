@@ -86,7 +86,7 @@ def rectangles_json(corners: np.ndarray, scores: np.ndarray) -> list[dict]:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", required=True, metavar="FILE", help="a model saved by `evaluate --save-model`")
     p.add_argument("--rgb", required=True, metavar="X.png", help="the RGB image")
-    p.add_argument("--depth", metavar="X.tiff",
+    p.add_argument("--depth", metavar="FILE",
                    help="the depth map, same size as the image (RGB-D methods): a float TIFF of metres (as the "
                         "Cornell d.tiff files), a 16-bit PNG or TIFF of --depth-unit steps (as depth cameras "
                         "write them), a .npy (float metres or integer steps) or a Cornell point cloud pcdNNNN.txt")
