@@ -124,15 +124,20 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     ``correct`` (counts), ``top_k`` ``{rectangle, cornell}`` → ``{k: fraction}`` for ``k`` in :data:`TOP_K` (an
     image counts when one of the detector's ``k`` best rectangles is correct: how much a better ranking of the
     same rectangles could gain), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
+    ``skipped_rectangles`` (``count`` and ``where`` ``[{file, line, reason}]``: the label rectangles the reader left
+    out, as ``inspect`` lists them),
     ``metrics`` (the protocol of each metric) and, if ``per_image``, ``per_image`` ``[{image_id, object_name,
     point, rectangle, cornell, rectangle_rank, cornell_rank}]``, a rank being the 0-based position of the first correct
     rectangle (``None``: none of them is).
     """
+    from .datasets import cornell
+
     skipped: Counter = Counter()
     correct: Counter = Counter({"point": 0, "rectangle": 0, "cornell": 0})
     rows, evaluated, none = [], 0, 0
     ranks: dict[str, list] = {"rectangle": [], "cornell": []}
     unreadable: list[Unreadable] = []
+    dropped_labels: list[dict] = []  # NaN rectangles the reader left out of the test images' label files
 
     def skip(u: Unreadable) -> None:  # warned about at once: a long run shows its bad images as it meets them
         unreadable.append(u)
@@ -142,6 +147,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
         if isinstance(f, Unreadable):
             skip(f)
             continue
+        dropped_labels += cornell.skipped_rectangles(f)
         if len(f.positives) == 0:
             skipped["no positive label"] += 1
             continue
@@ -182,6 +188,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     out = {"accuracy": acc, "accuracy_wilson95": wilson, "correct": dict(sorted(correct.items())), "top_k": top_k,
            "images_evaluated": evaluated,
            "images_skipped": dict(sorted(skipped.items())), "no_detection": none,
+           "skipped_rectangles": {"count": len(dropped_labels), "where": dropped_labels},
            "metrics": {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}}
     if unreadable:
         out["unreadable"] = [{"image_id": u.image_id, "error": u.error} for u in unreadable]

@@ -180,3 +180,20 @@ def test_detect_reads_a_depth_cameras_16_bit_png_of_millimetres(tmp_path):
     assert bad.returncode == 2 and "depth.png" in bad.stderr and "positive number of metres" in bad.stderr
     alone = _run("detect", "--model", str(model), "--rgb", rgb, "--depth-unit", "0.001")
     assert alone.returncode == 2 and "--depth-unit" in alone.stderr
+
+
+def test_a_nan_rectangle_in_a_test_label_file_is_left_out_and_listed_with_its_file_and_line(tmp_path):
+    from grasplib.baselines import Oracle
+
+    folder = tmp_path / "01"
+    folder.mkdir()
+    for src in sorted((ROOT / "01").glob("pcd0110*")):
+        (folder / src.name).write_bytes(src.read_bytes())
+    cpos = folder / "pcd0110cpos.txt"
+    n_lines = len(cpos.read_bytes().splitlines())
+    cpos.write_bytes(cpos.read_bytes() + b"NaN NaN\r\n" * 4)  # as the full release has them
+    res = evaluate.evaluate_frames(Oracle(), evaluate.iter_folder(tmp_path))
+    assert res["images_evaluated"] == 1 and res["correct"]["rectangle"] == 1  # the other labels are kept
+    assert res["skipped_rectangles"]["count"] == 1
+    [where] = res["skipped_rectangles"]["where"]
+    assert where["file"] == "01/pcd0110cpos.txt" and where["line"] == n_lines + 1 and "NaN" in where["reason"]

@@ -766,6 +766,12 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
     )
 
 
+def skipped_rectangles(frame: Frame) -> list[dict]:
+    """The rectangles :func:`read_frame` skipped in ``frame``'s label files (a NaN vertex), as ``{file, line,
+    reason}`` with the file relative to the root; empty for a frame from elsewhere."""
+    return [{"file": f, "line": line, "reason": reason} for f, line, reason in frame.meta.get("skipped", [])]
+
+
 def iter_frames(root: Path | str) -> Iterator[Frame]:
     """Every image of ``root`` in :func:`scan` order, as :func:`read_frame` Frames (the index is read
     once)."""

@@ -60,7 +60,7 @@ def describe(root: Path | str) -> dict:
             depth_kinds[frame.depth_kind] += 1
         n_pos += len(frame.positives)
         n_neg += len(frame.negatives)
-        skipped += [{"file": f, "line": line, "reason": reason} for f, line, reason in meta["skipped"]]
+        skipped += cornell.skipped_rectangles(frame)
         missing_labels += meta["missing"]
         if meta["object_id"] is None:
             without_object += 1
