@@ -411,6 +411,10 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
 def run(args: argparse.Namespace) -> int:
     if args.method not in detectors.names():
         raise UserError(f"unknown method {args.method!r}; known: {', '.join(detectors.names())}")
+    if args.repeats < 1:
+        raise UserError(f"--repeats needs at least 1 run, got {args.repeats}")
+    if args.repeats > 1 and not args.split:
+        raise UserError("--repeats needs --split (and --root)")
     if args.sim:
         if args.train or args.test or args.split:
             raise UserError("--sim excludes --train/--test/--split")
@@ -424,14 +428,10 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--split needs --root and excludes --train/--test")
         if args.inner and args.inner < 2:
             raise UserError(f"--inner needs at least 2 folds, got {args.inner}")
-        if args.repeats < 1:
-            raise UserError(f"--repeats needs at least 1 run, got {args.repeats}")
         runs = [crossval(args.method, args.root, args.split, args.seed + r, args.point_threshold, args.train_share,
                          args.inner) for r in range(args.repeats)]
         _emit(runs[0] if args.repeats == 1 else repeated(runs), args.out)
         return 0
-    if args.repeats != 1:
-        raise UserError("--repeats needs --split (and --root)")
     if not args.train or not args.test:
         raise UserError("give --train DIR (one or more) and --test DIR, or --split FILE --root DIR")
     if args.train_share != 1.0:
