@@ -33,6 +33,7 @@ import sys
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -61,7 +62,7 @@ class Unreadable:
 
 
 def read_folder(root: Path | str) -> list[Frame]:
-    """Every image of a Cornell-layout folder as Frames, sorted by image id.
+    """Every image of a Cornell-layout (or Jacquard) folder as Frames, sorted by image id.
 
     Raises :class:`grasplib.cli.UserError` carrying the reader's message for a missing folder or malformed file.
     """
@@ -70,28 +71,33 @@ def read_folder(root: Path | str) -> list[Frame]:
 
 def iter_folder(root: Path | str, strict: bool = True) -> Iterator[Frame | Unreadable]:
     """The images of a Cornell-layout folder one at a time (sorted by id), so that a large test folder is never
-    held in memory; errors as :func:`read_folder`. With ``strict=False`` an image whose files are malformed is
-    yielded as an :class:`Unreadable` carrying the reader's message, and the images after it are still read;
-    a folder-level problem (no folder, no image, a malformed index) is always an error."""
-    from .datasets import cornell
+    held in memory; errors as :func:`read_folder`. A folder without Cornell images but with Jacquard views
+    (``N_<object>_RGB.png`` …, in it or its object folders) gives those (:mod:`grasplib.datasets.jacquard`). With
+    ``strict=False`` an image whose files are malformed is yielded as an :class:`Unreadable` carrying the reader's
+    message, and the images after it are still read; a folder-level problem (no folder, no image, a malformed
+    index) is always an error."""
+    from .datasets import cornell, jacquard
 
     root = Path(root)
     if not root.is_dir():
         raise UserError(f"{root} is not a folder")
     try:
         ids = sorted(cornell.scan(root))
-        if not ids:
-            raise UserError(f"{root} holds no Cornell image (pcdNNNNr.png)")
-        index = cornell.read_index(root)
-    except cornell.CornellFormatError as e:
+        views = [] if ids else jacquard.scan(root)
+        if not ids and not views:
+            raise UserError(f"{root} holds no Cornell image (pcdNNNNr.png) and no Jacquard view (N_<object>_RGB.png)")
+        index = cornell.read_index(root) if ids else {}
+    except (cornell.CornellFormatError, jacquard.JacquardFormatError) as e:
         raise UserError(str(e)) from None
-    for i in ids:
+    readers = ([(i, partial(cornell.read_frame, root, i, index=index)) for i in ids]
+               or [(stem, partial(jacquard.read_frame, folder, stem)) for folder, stem in views])
+    for image_id, read in readers:
         try:
-            yield cornell.read_frame(root, i, index=index)
-        except cornell.CornellFormatError as e:
+            yield read()
+        except (cornell.CornellFormatError, jacquard.JacquardFormatError) as e:
             if strict:
                 raise UserError(str(e)) from None
-            yield Unreadable(i, str(e))
+            yield Unreadable(image_id, str(e))
 
 
 def labelled(frames: list[Frame]) -> tuple[list[Frame], int]:

@@ -197,3 +197,26 @@ def test_a_nan_rectangle_in_a_test_label_file_is_left_out_and_listed_with_its_fi
     assert res["skipped_rectangles"]["count"] == 1
     [where] = res["skipped_rectangles"]["where"]
     assert where["file"] == "01/pcd0110cpos.txt" and where["line"] == n_lines + 1 and "NaN" in where["reason"]
+
+
+def test_a_folder_of_jacquard_views_is_evaluated_and_a_bad_view_is_skipped_and_named(tmp_path):
+    from grasplib.baselines import Oracle
+
+    jacquard = paths.jacquard_root()
+    res = evaluate.evaluate_frames(Oracle(), evaluate.iter_folder(jacquard))
+    assert res["images_evaluated"] == 10 and res["correct"]["rectangle"] == 10  # the oracle answers with a label
+    obj = sorted(p for p in jacquard.iterdir() if p.is_dir())[0]
+    copy = tmp_path / obj.name
+    copy.mkdir()
+    for src in obj.iterdir():
+        (copy / src.name).symlink_to(src)
+    bad = sorted(copy.glob("*_grasps.txt"))[0]
+    bad.unlink()
+    bad.write_text("1;2;three;4;5\n")
+    res = evaluate.evaluate_frames(Oracle(), evaluate.iter_folder(tmp_path, strict=False))
+    assert res["images_evaluated"] == len(list(copy.glob("*_RGB.png"))) - 1
+    assert bad.name in res["unreadable"][0]["error"]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    with pytest.raises(evaluate.UserError, match="no Cornell image .* and no Jacquard view"):
+        list(evaluate.iter_folder(empty))
