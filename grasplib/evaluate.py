@@ -292,7 +292,10 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
         folds, object_ids = splits.read_splits(split_file)
     except (OSError, ValueError) as e:
         raise UserError(f"{split_file}: {e}") from None
-    frames = {int(f.meta["image_id"]): f for f in read_folder(root)}
+    listed = read_folder(root)
+    if any(not isinstance(f.meta.get("image_id"), int) for f in listed):
+        raise UserError(f"{split_file} lists Cornell image ids, but {root} holds images of another layout (Jacquard)")
+    frames = {f.meta["image_id"]: f for f in listed}
     missing = sorted(i for tr, te in folds for i in list(tr) + list(te) if int(i) not in frames)
     if missing:
         raise UserError(f"{split_file} lists image(s) absent from {root}: {missing[:5]}")

@@ -79,3 +79,8 @@ def test_repeats_need_a_split_and_one_run_at_least():
         evaluate.run(_parse("--method", "oracle", "--train", str(ROOT), "--test", str(ROOT), "--repeats", "2"))
     with pytest.raises(UserError, match="at least 1 run"):
         evaluate.run(_parse("--method", "oracle", "--root", str(ROOT), "--split", str(SPLIT), "--repeats", "0"))
+
+
+def test_a_cornell_split_on_a_folder_of_jacquard_views_is_refused():
+    with pytest.raises(UserError, match="lists Cornell image ids.*Jacquard"):
+        evaluate.crossval("oracle", paths.jacquard_root(), SPLIT)
