@@ -286,7 +286,7 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
     and the training summary, and ``images`` — every evaluated image's ``{image_id, object_id, object_name, fold,
     point, rectangle, cornell}`` (and ``inner_fold``), sorted by image id (by fold, then id, with ``inner``).
     """
-    from .datasets import cornell, splits
+    from .datasets import splits
 
     try:
         folds, object_ids = splits.read_splits(split_file)
@@ -299,7 +299,6 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
     missing = sorted(i for tr, te in folds for i in list(tr) + list(te) if int(i) not in frames)
     if missing:
         raise UserError(f"{split_file} lists image(s) absent from {root}: {missing[:5]}")
-    index = cornell.read_index(root)
     out = {"method": method, "seed": seed, "root": paths.relative(root), "split": paths.relative(split_file),
            "train_share": train_share, "folds": [], "images": []}
     if inner:
@@ -319,11 +318,9 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
             out["folds"].append({**where, "train_images": len(train), "test_images": len(te),
                                  "summary": getattr(det, "summary", {}),
                                  **{key: v for key, v in res.items() if key != "per_image"}})
-            for row in res["per_image"]:
+            for row in res["per_image"]:  # its object_name is the one the reader took from z.txt
                 i = int(row["image_id"])
-                entry = index.get(i)
-                out["images"].append({**row, **where, "image_id": i, "object_id": object_ids.get(i),
-                                      "object_name": getattr(entry, "object_name", None)})
+                out["images"].append({**row, **where, "image_id": i, "object_id": object_ids.get(i)})
     out["images"].sort(key=lambda r: (r["fold"], r["image_id"]) if inner else r["image_id"])
     out["metrics"] = {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}
     return out
