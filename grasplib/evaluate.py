@@ -327,6 +327,11 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
 
 
 TRAINING = ("general", "object-specific")
+#: Jiang detectors on the simulated dataset keep the wide 5–95 % size prior (the default, 10–90 %, was chosen on the
+#: real images' human labels): its physics labels span an object plus the labeller's margins and vary more in size,
+#: and on its development split a tighter prior (20–80 %) took fold 0 from 74.1 to 68.2 % (notebook 04). Its
+#: committed results and model were made with it.
+SIM_JIANG_CONFIG = {"size_quantiles": (0.05, 0.95)}
 
 
 def sim_frames(root: Path | str | None = None, kind: str = "single") -> list[Frame]:
@@ -394,8 +399,9 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
            "categories_without_training": without,
            "test_images_without_training": sum(f.meta["category"] in without for f in test),
            "folds": [], "images": []}
+    config = SIM_JIANG_CONFIG if method.startswith("jiang2011-") else {}
     for k, (name, tr, te) in enumerate(jobs):
-        det = train_frames(method, tr, seed=seed)
+        det = train_frames(method, tr, seed=seed, **config)
         if save_model:
             det.save(Path(save_model))
             out["model"] = paths.relative(save_model)

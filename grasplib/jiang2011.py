@@ -13,7 +13,13 @@ Protocol choices (each stated in the model file's metadata):
   rotated canvases of at most 133×133); rectangles are mapped back to full resolution.
 * **Rectangle size.** Counts favour large rectangles, so the search is limited to the sizes of the training
   labels: opening width ``n`` and jaw size ``m`` between the 5 % and 95 % quantiles of the training positives
-  (the gripper's opening limits of §IV-D, learnt from the labels). Within those limits the size preference is
+  (the gripper's opening limits of §IV-D, learnt from the labels; ``size_quantiles``), and for two-step RGB-D
+  between the 10 % and 90 % quantiles. That prior was chosen on the development folds of the real Cornell images
+  (object-wise 3-fold inside each training fold, never a held-out image; training seeds 0, 1, 2): 131.3 ± 4.0 of
+  196 correct at the top by the rectangle metric and 155.7 ± 2.3 by the Cornell metric, against 125.0 ± 6.6 and
+  141.3 ± 1.5 with 5–95 %, higher by both in every seed. Two-step RGB's 189 and 210 of 340 against 184 and 210
+  (seed 0) is within the training's own randomness, so the RGB variants keep 5–95 %, as does the simulated
+  dataset (:data:`grasplib.evaluate.SIM_JIANG_CONFIG`). Within those limits the size preference is
   learnt: every pixel carries exactly one bin of each filter, so a per-pixel constant (a "−b per pixel" bias) lies
   in the span of the count features and SVM-rank fits it from rectangles of different sizes — hence the jittered
   negatives below, which include shrunk and enlarged copies of the positives.
@@ -100,7 +106,7 @@ class JiangConfig:
     mining_rounds: int = 2
     edge_pixels: int = 1000
     edge_views: int = 3
-    size_quantiles: tuple[float, float] = (0.05, 0.95)
+    size_quantiles: tuple[float, float] = (0.05, 0.95)  # two-step RGB-D: 10–90 % (see the module docstring)
     max_pairs_per_group: int = 400
     seed: int = 0
 
@@ -141,9 +147,10 @@ class Jiang2011:
     name = "jiang2011"
     use_depth = False
     two_step = False
+    defaults: dict = {}  # the variant's own defaults over JiangConfig's
 
     def __init__(self, **config):
-        self.config = JiangConfig(**config)
+        self.config = JiangConfig(**{**self.defaults, **config})
         self.fitted = False
         # what the training depth measured ("z" or "range"); frames of the other kind are converted to it
         self.depth_kind: str | None = None
@@ -335,7 +342,8 @@ class Jiang2011:
         X1, Y, G = np.concatenate(X1), np.concatenate(Y), np.concatenate(G)
         X2 = np.concatenate(X2) if self.two_step else None
         self.summary = {"frames": len(usable), "skipped": skipped, "rectangles_outside_image": n_outside,
-                        "sampled_negatives": n_extra, "n_range": list(self.n_range), "m_range": list(self.m_range)}
+                        "sampled_negatives": n_extra, "size_quantiles": list(cfg.size_quantiles),
+                        "n_range": list(self.n_range), "m_range": list(self.m_range)}
         self._fit_step1(X1, Y, G)
         # hard-example mining: run the search on the training images, add its candidates, refit (see docstring)
         mined_rows = []
@@ -481,6 +489,7 @@ class TwoStepRGBD(Jiang2011):
     """Two-step cascade on RGB and depth features (Table I, "Two-step RGBD")."""
 
     use_depth, two_step = True, True
+    defaults = {"size_quantiles": (0.10, 0.90)}  # chosen on the real development folds (module docstring)
 
 
 VARIANTS = {cls.name: cls for cls in (OneStepRGB, TwoStepRGB, TwoStepRGBD)}

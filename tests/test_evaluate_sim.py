@@ -98,3 +98,22 @@ def test_a_training_share_keeps_whole_objects_nested_and_the_test_set_whole(expo
     assert res["train_share"] == 0.5 and res["train_objects"] == 2 and res["test_images"] == 3
     assert len(trained_on[0]) == 2 and set(trained_on[0]) < {"single_0003", "single_0005", "single_0009"}
     assert len(res["images"]) == 3
+
+
+def test_jiang_on_the_simulated_dataset_keeps_the_wide_size_prior(export, monkeypatch):
+    # its physics labels vary more in size than human ones; its committed results and model were made with 5–95 %
+    seen = []
+
+    class Stop(Exception):
+        pass
+
+    def spy(method, frames, seed=0, **config):
+        seen.append((method, config))
+        raise Stop
+
+    monkeypatch.setattr(evaluate, "train_frames", spy)
+    with pytest.raises(Stop):
+        evaluate.sim_holdout("jiang2011-two-step-rgbd", "general", root=export)
+    with pytest.raises(Stop):
+        evaluate.sim_holdout("oracle", "general", root=export)
+    assert seen == [("jiang2011-two-step-rgbd", {"size_quantiles": (0.05, 0.95)}), ("oracle", {})]

@@ -53,6 +53,19 @@ def test_trained_two_step_rgbd_output_is_well_formed(frames, rgbd):
     assert s["frames"] == 4 and s["step1"]["rows"] > 0 and s["step2"]["rows"] > 0
 
 
+def test_the_search_sizes_are_the_variants_quantiles_of_the_training_labels(frames, rgbd):
+    # two-step RGB-D searches between the 10 % and 90 % quantiles (chosen on the real development folds); the RGB
+    # variants, and anything told otherwise, keep 5–95 %
+    assert rgbd.config.size_quantiles == tuple(rgbd.summary["size_quantiles"]) == (0.10, 0.90)
+    assert detectors.create("jiang2011-two-step-rgb").config.size_quantiles == (0.05, 0.95)
+    assert detectors.create("jiang2011-one-step-rgb").config.size_quantiles == (0.05, 0.95)
+    assert detectors.create("jiang2011-two-step-rgbd", size_quantiles=(0.2, 0.8)).config.size_quantiles == (0.2, 0.8)
+    sizes = rect.corners_to_centre(np.concatenate([f.positives for f in frames[0]]))[:, 3:5] / rgbd.config.scale
+    lo, hi = np.quantile(sizes, (0.10, 0.90), axis=0)
+    assert rgbd.n_range == (max(3, int(np.floor(lo[0]))), max(3, int(np.ceil(hi[0]))))
+    assert rgbd.m_range == (max(1, int(np.floor(lo[1]))), max(1, int(np.ceil(hi[1]))))
+
+
 def test_save_then_load_gives_identical_detections(tmp_path, frames, rgbd):
     path = rgbd.save(tmp_path / "m.npz")
     again = jiang2011.load(path)
