@@ -327,10 +327,10 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
 
 
 TRAINING = ("general", "object-specific")
-#: Jiang detectors on the simulated dataset keep the wide 5–95 % size prior (the default, 10–90 %, was chosen on the
-#: real images' human labels): its physics labels span an object plus the labeller's margins and vary more in size,
-#: and on its development split a tighter prior (20–80 %) took fold 0 from 74.1 to 68.2 % (notebook 04). Its
-#: committed results and model were made with it.
+#: Jiang detectors on the simulated dataset keep the wide 5–95 % size prior (two-step RGB-D's own default, 10–90 %,
+#: was chosen on the real images' human labels): its physics labels span an object plus the labeller's margins and
+#: vary more in size, and on its development split a tighter prior (20–80 %) took fold 0 from 74.1 to 68.2 %
+#: (notebook 04). Its committed results and model were made with it.
 SIM_JIANG_CONFIG = {"size_quantiles": (0.05, 0.95)}
 
 

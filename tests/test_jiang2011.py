@@ -54,8 +54,8 @@ def test_trained_two_step_rgbd_output_is_well_formed(frames, rgbd):
 
 
 def test_the_search_sizes_are_the_variants_quantiles_of_the_training_labels(frames, rgbd):
-    # two-step RGB-D searches between the 10 % and 90 % quantiles (chosen on the real development folds); the RGB
-    # variants, and anything told otherwise, keep 5–95 %
+    # two-step RGB-D searches between the 10 % and 90 % quantiles (chosen on the real development folds), the RGB
+    # variants between 5 % and 95 %; a prior given explicitly is taken as given
     assert rgbd.config.size_quantiles == tuple(rgbd.summary["size_quantiles"]) == (0.10, 0.90)
     assert detectors.create("jiang2011-two-step-rgb").config.size_quantiles == (0.05, 0.95)
     assert detectors.create("jiang2011-one-step-rgb").config.size_quantiles == (0.05, 0.95)
