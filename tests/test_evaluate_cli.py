@@ -147,15 +147,18 @@ def test_detect_reads_a_depth_tiff_of_either_kind_and_depth_kind_overrides_its_t
     cornell.write_frame(tmp_path, _as_z(frame), 110, point_cloud=False)  # a d.tiff tagged z
     rgb = str(ROOT / "01" / "pcd0110r.png")
 
-    def top(depth: Path, *extra: str) -> list:
+    def top(depth: Path, *extra: str) -> tuple[list, float]:
         out = _run("detect", "--model", str(model), "--rgb", rgb, "--depth", str(depth), "--top", "1", *extra)
         assert out.returncode == 0, out.stderr
-        return json.loads(out.stdout)["rectangles"][0]["corners"]
+        best = json.loads(out.stdout)["rectangles"][0]
+        return best["corners"], best["score"]
 
     as_range = top(ROOT / "01" / "pcd0110d.tiff")
     z_tiff = tmp_path / "01" / "pcd0110d.tiff"
-    assert top(z_tiff) == as_range  # read as z from its tag, converted back by the model
-    assert top(z_tiff, "--depth-kind", "range") != as_range  # z values taken for range: another rectangle
+    corners, score = top(z_tiff)  # read as z from its tag, converted back by the model
+    assert corners == as_range[0] and score == pytest.approx(as_range[1], abs=1e-5)
+    wrong = top(z_tiff, "--depth-kind", "range")  # z values taken for range: other depth features, another score
+    assert abs(wrong[1] - as_range[1]) > 1e-3
 
 
 def test_detect_reads_a_depth_cameras_16_bit_png_of_millimetres(tmp_path):
