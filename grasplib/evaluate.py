@@ -374,6 +374,8 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
     ``train_share`` < 1 only that share of the training objects is trained on (:func:`object_share`; the test
     images stay the same), for a learning curve.
     """
+    from . import jiang2011
+
     if training not in TRAINING:
         raise UserError(f"unknown training {training!r}; known: {', '.join(TRAINING)}")
     if save_model and training != "general":
@@ -399,7 +401,7 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
            "categories_without_training": without,
            "test_images_without_training": sum(f.meta["category"] in without for f in test),
            "folds": [], "images": []}
-    config = SIM_JIANG_CONFIG if method.startswith("jiang2011-") else {}
+    config = SIM_JIANG_CONFIG if method in jiang2011.VARIANTS else {}
     for k, (name, tr, te) in enumerate(jobs):
         det = train_frames(method, tr, seed=seed, **config)
         if save_model:
