@@ -18,14 +18,11 @@ frame the frame's per-pixel object ids are used. Rectangles follow :mod:`graspli
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 import cv2
 import numpy as np
 
 from . import rectangles as rect
-from .detectors import Detections, register
+from .detectors import Detections, Detector, register
 from .frame import Frame
 
 # jaw size of a baseline rectangle relative to its opening (Zhang 2019 Alg. 2: height = 0.4 × width)
@@ -114,32 +111,37 @@ def sample_on_mask(mask: np.ndarray, rng: np.random.Generator, n: int = 20) -> n
     return np.array(out)
 
 
-class _Baseline:
-    """Shared plumbing: no training, parameters saved as JSON. ``seed`` is accepted by every baseline, as by every
-    registered detector, so that ``evaluate`` and the trials create them alike."""
+class _Baseline(Detector):
+    """Shared plumbing: nothing to learn (a baseline is fitted from the start), its parameters saved as the model
+    file's metadata, so ``detect --model`` runs a baseline as it runs a trained method."""
 
-    name = "baseline"
     needs_depth = True
     needs_mask = True  # segments the objects (:func:`object_mask`)
 
     def __init__(self, seed: int = 0):
-        self.seed = int(seed)
+        super().__init__(seed)
+        self.fitted = True
 
     def skip_reason(self, frame: Frame) -> str | None:
-        """Why ``frame`` cannot be detected on (``evaluate`` skips and counts it), or None."""
-        if self.needs_mask and not has_object_mask(frame):
-            return "no object mask (method needs a background depth frame or object ids)"
-        return None
+        reason = super().skip_reason(frame)
+        if reason is None and self.needs_mask and not has_object_mask(frame):
+            reason = "no object mask (method needs a background depth frame or object ids)"
+        return reason
 
     def fit(self, frames: list[Frame]) -> _Baseline:
         """Nothing to learn; returns ``self``."""
         return self
 
     def params(self) -> dict:
-        return {}
+        """The constructor keywords that reproduce this detector."""
+        return {"seed": self.seed}
 
-    def save(self, path: Path) -> None:
-        Path(path).write_text(json.dumps({"name": self.name, **self.params()}, sort_keys=True) + "\n")
+    def state(self) -> tuple[dict[str, np.ndarray], dict]:
+        return {}, {"params": self.params()}
+
+    @classmethod
+    def from_state(cls, arrays: dict[str, np.ndarray], meta: dict) -> _Baseline:
+        return cls(**meta.get("params", {}))
 
 
 @register("random-candidate")
@@ -197,7 +199,7 @@ class CentroidAxis(_Baseline):
             rows.append([c[0], c[1], theta, w, h])
             scores.append(float(len(pix)))
         if not rows:
-            return Detections(corners=np.zeros((0, 4, 2)), scores=np.zeros(0))
+            return Detections.empty()
         return Detections(corners=rect.centre_to_corners(np.array(rows)), scores=np.array(scores))
 
 
@@ -211,7 +213,7 @@ class Oracle(_Baseline):
     def detect(self, frame: Frame) -> Detections:
         pos = np.asarray(frame.positives, float).reshape(-1, 4, 2)
         if len(pos) == 0:
-            return Detections(corners=np.zeros((0, 4, 2)), scores=np.zeros(0))
+            return Detections.empty()
         grades = np.ones(len(pos)) if frame.grades is None else np.asarray(frame.grades, float)
         order = np.argsort(-grades, kind="stable")
         return Detections(corners=pos[order], scores=grades[order])

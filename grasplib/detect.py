@@ -27,17 +27,8 @@ def load_detector(path: Path | str):
     from . import detectors
 
     try:
-        method = models.method_of(path)
+        return detectors.load(path)
     except (FileNotFoundError, models.ModelFormatError) as e:
-        raise UserError(str(e)) from None
-    if method not in detectors.names():
-        raise UserError(f"{path} holds a model of method {method!r}, which no registered detector provides")
-    cls = type(detectors.create(method))
-    if not hasattr(cls, "load"):
-        raise UserError(f"method {method!r} cannot load saved models")
-    try:
-        return cls.load(path)
-    except models.ModelFormatError as e:
         raise UserError(str(e)) from None
 
 
@@ -108,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"{flag} says how to read the --depth file: give --depth as well")
     det = load_detector(Path(args.model))
     frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind, args.depth_unit)
-    if getattr(det, "needs_depth", False) and not frame.has_depth:
+    if det.needs_depth and not frame.has_depth:
         raise UserError(f"method {det.name} needs depth: pass --depth (a depth TIFF, PNG, .npy or point cloud)")
     try:
         d = det.detect(frame)

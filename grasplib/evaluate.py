@@ -157,10 +157,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
         if len(f.positives) == 0:
             skipped["no positive label"] += 1
             continue
-        if getattr(det, "needs_depth", False) and not f.has_depth:
-            skipped["no depth (method needs depth)"] += 1
-            continue
-        reason = det.skip_reason(f) if hasattr(det, "skip_reason") else None
+        reason = det.skip_reason(f)
         if reason:
             skipped[reason] += 1
             continue
@@ -327,11 +324,6 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
 
 
 TRAINING = ("general", "object-specific")
-#: Jiang detectors on the simulated dataset keep the wide 5–95 % size prior (two-step RGB-D's own default, 10–90 %,
-#: was chosen on the real images' human labels): its physics labels span an object plus the labeller's margins and
-#: vary more in size, and on its development split a tighter prior (20–80 %) took fold 0 from 74.1 to 68.2 %
-#: (notebook 04). Its committed results and model were made with it.
-SIM_JIANG_CONFIG = {"size_quantiles": (0.05, 0.95)}
 
 
 def sim_frames(root: Path | str | None = None, kind: str = "single") -> list[Frame]:
@@ -374,8 +366,6 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
     ``train_share`` < 1 only that share of the training objects is trained on (:func:`object_share`; the test
     images stay the same), for a learning curve.
     """
-    from . import jiang2011
-
     if training not in TRAINING:
         raise UserError(f"unknown training {training!r}; known: {', '.join(TRAINING)}")
     if save_model and training != "general":
@@ -401,7 +391,7 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
            "categories_without_training": without,
            "test_images_without_training": sum(f.meta["category"] in without for f in test),
            "folds": [], "images": []}
-    config = SIM_JIANG_CONFIG if method in jiang2011.VARIANTS else {}
+    config = detectors.get(method).dataset_config("sim")
     for k, (name, tr, te) in enumerate(jobs):
         det = train_frames(method, tr, seed=seed, **config)
         if save_model:

@@ -19,7 +19,7 @@ Protocol choices (each stated in the model file's metadata):
   196 correct at the top by the rectangle metric and 155.7 ± 2.3 by the Cornell metric, against 125.0 ± 6.6 and
   141.3 ± 1.5 with 5–95 %, higher by both in every seed. Two-step RGB's 189 and 210 of 340 against 184 and 210
   (seed 0) is within the training's own randomness, so the RGB variants keep 5–95 %, as does the simulated
-  dataset (:data:`grasplib.evaluate.SIM_JIANG_CONFIG`). Within those limits the size preference is
+  dataset (:meth:`Jiang2011.dataset_config`). Within those limits the size preference is
   learnt: every pixel carries exactly one bin of each filter, so a per-pixel constant (a "−b per pixel" bias) lies
   in the span of the count features and SVM-rank fits it from rectangles of different sizes — hence the jittered
   negatives below, which include shrunk and enlarged copies of the positives.
@@ -59,7 +59,7 @@ import numpy as np
 
 from . import metrics, models
 from . import rectangles as rect
-from .detectors import Detections, register
+from .detectors import Detections, Detector, register
 from .features import jiang as J
 from .frame import Frame
 from .learn.svm_rank import SVMRank, select_C
@@ -141,7 +141,7 @@ def _both_pass(corners: np.ndarray, positives: np.ndarray) -> bool:
     return metrics.rectangle_metric(corners, positives) and metrics.cornell_metric(corners, positives)
 
 
-class Jiang2011:
+class Jiang2011(Detector):
     """Base class of the three registered variants; ``use_depth`` and ``two_step`` set by the subclasses."""
 
     name = "jiang2011"
@@ -151,14 +151,22 @@ class Jiang2011:
 
     def __init__(self, **config):
         self.config = JiangConfig(**{**self.defaults, **config})
-        self.fitted = False
+        super().__init__(self.config.seed)
         # what the training depth measured ("z" or "range"); frames of the other kind are converted to it
         self.depth_kind: str | None = None
-        self.summary: dict = {}
 
     @property
     def needs_depth(self) -> bool:
         return self.use_depth
+
+    @classmethod
+    def dataset_config(cls, dataset: str) -> dict:
+        """On the simulated dataset every variant keeps the wide 5–95 % size prior (two-step RGB-D's own default,
+        10–90 %, was chosen on the real images' human labels): its physics labels span an object plus the
+        labeller's margins and vary more in size, and on its development split a tighter prior (20–80 %) lost
+        accuracy (notebook 04). Its committed results and model were made with it."""
+        super().dataset_config(dataset)
+        return {"size_quantiles": (0.05, 0.95)} if dataset == "sim" else {}
 
     # ---------------------------------------------------------------- features
     def _prepare(self, frame: Frame) -> J.Prepared:
@@ -427,8 +435,7 @@ class Jiang2011:
 
     def detect(self, frame: Frame) -> Detections:
         """Ranked rectangles of ``frame``, best first: the first step's top ``T`` (re-ranked by the second step)."""
-        if not self.fitted:
-            raise RuntimeError(f"{self.name}: fit() or load() the detector before detect()")
+        self._require_fitted()
         self._check_frame(frame)
         prep = self._prepare(frame)
         cands = self._first_step(prep, keep_maps=self.two_step)
@@ -441,10 +448,7 @@ class Jiang2011:
         corners = rect.centre_to_corners(self._to_centre(prep, cands)) if len(scores) else np.zeros((0, 4, 2))
         return Detections(corners=corners, scores=np.asarray(scores, float))
 
-    def save(self, path: Path | str) -> Path:
-        """Write the trained model to ``path`` (:mod:`grasplib.models` format)."""
-        if not self.fitted:
-            raise RuntimeError(f"{self.name}: nothing to save, the detector is not trained")
+    def state(self) -> tuple[dict[str, np.ndarray], dict]:
         arrays = {"edges": self.edges, "w1": self.w1, "sigma1": self.sigma1,
                   "n_range": np.array(self.n_range), "m_range": np.array(self.m_range)}
         if self.two_step:
@@ -452,13 +456,10 @@ class Jiang2011:
         meta = {"config": self.config.to_dict(), "summary": self.summary}
         if self.use_depth:
             meta["depth_kind"] = self.depth_kind
-        return models.save(path, self.name, arrays, meta)
+        return arrays, meta
 
     @classmethod
-    def load(cls, path: Path | str) -> Jiang2011:
-        """A trained detector of this class from ``path``; :class:`grasplib.models.ModelFormatError` if the file
-        is of another format version or method."""
-        meta, arrays = models.load(path, cls.name)
+    def from_state(cls, arrays: dict[str, np.ndarray], meta: dict) -> Jiang2011:
         det = cls(**JiangConfig.from_dict(meta["config"]).__dict__)
         det.edges, det.w1, det.sigma1 = arrays["edges"], arrays["w1"], arrays["sigma1"]
         det.n_range, det.m_range = tuple(int(v) for v in arrays["n_range"]), tuple(int(v) for v in arrays["m_range"])
@@ -466,7 +467,6 @@ class Jiang2011:
             det.w2, det.mu2, det.sigma2 = arrays["w2"], arrays["mu2"], arrays["sigma2"]
         det.summary = meta.get("summary", {})
         det.depth_kind = meta.get("depth_kind")  # absent (an older file): frames are taken as they come
-        det.fitted = True
         return det
 
 

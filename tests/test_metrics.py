@@ -100,18 +100,31 @@ def test_wilson_interval_brackets_the_rate():
 def test_evaluation_counts_the_rank_of_the_first_correct_rectangle():
     from grasplib import evaluate
     from grasplib.camera import KINECT_V1
-    from grasplib.detectors import Detections
+    from grasplib.detectors import Detections, Detector
     from grasplib.frame import Frame
 
     label = R.centre_to_corners(np.array([[100.0, 100.0, 0.0, 40.0, 20.0]]))
     wrong = R.centre_to_corners(np.array([[300.0, 200.0, 0.0, 40.0, 20.0]]))[0]
     frame = Frame(np.zeros((480, 640, 3), np.uint8), None, KINECT_V1, positives=label, meta={"image_id": 7})
 
-    class Ranked:  # a detector whose third rectangle is the label
+    class Ranked(Detector):  # a detector whose (k+1)-th rectangle is the label; k < 0: nothing detected
         def __init__(self, k):
-            self.k = k
+            super().__init__()
+            self.k, self.fitted = k, True
+
+        def fit(self, frames):
+            return self
+
+        def state(self):
+            return {}, {}
+
+        @classmethod
+        def from_state(cls, arrays, meta):
+            return cls(0)
 
         def detect(self, f):
+            if self.k < 0:
+                return Detections.empty()
             corners = np.stack([wrong] * self.k + [label[0]] + [wrong])
             return Detections(corners, -np.arange(len(corners), dtype=float))
 
@@ -121,7 +134,6 @@ def test_evaluation_counts_the_rank_of_the_first_correct_rectangle():
     assert res["per_image"][0]["rectangle_rank"] == 2 and res["per_image"][0]["cornell_rank"] == 2
     top = evaluate.evaluate_frames(Ranked(0), [frame], per_image=True)
     assert top["accuracy"]["rectangle"] == 1.0 and top["top_k"]["cornell"]["1"] == 1.0
-    none = evaluate.evaluate_frames(type("Empty", (), {"detect": lambda self, f: Detections(
-        np.zeros((0, 4, 2)), np.zeros(0))})(), [frame], per_image=True)
+    none = evaluate.evaluate_frames(Ranked(-1), [frame], per_image=True)
     assert none["no_detection"] == 1 and none["per_image"][0]["rectangle_rank"] is None
     assert none["top_k"]["rectangle"]["10"] == 0.0
