@@ -23,7 +23,7 @@ import numpy as np
 
 from . import rectangles as rect
 from .detectors import Detections, Detector, register
-from .frame import Frame
+from .frame import Frame, FrameError
 
 # jaw size of a baseline rectangle relative to its opening (Zhang 2019 Alg. 2: height = 0.4 × width)
 JAW_RATIO = 0.4
@@ -47,7 +47,7 @@ def object_mask(frame: Frame, threshold: float = 0.006, min_pixels: int = 30) ->
     components smaller than ``min_pixels`` are dropped. Raises ``ValueError`` when the frame has neither.
     """
     if not has_object_mask(frame):
-        raise ValueError(f"frame {frame.name!r} has neither a background depth frame nor object ids: "
+        raise FrameError(f"frame {frame.name!r} has neither a background depth frame nor object ids: "
                          "no object mask can be computed")
     if _has_background_depth(frame):
         bg, d = frame.background.depth, frame.depth

@@ -9,6 +9,12 @@ import numpy as np
 from .camera import DEPTH_KINDS, Intrinsics, convert_depth
 
 
+class FrameError(ValueError):
+    """A frame a method cannot use — input data, not a bug: no depth for an RGB-D method, a depth map without one
+    valid reading, nothing to segment. The message names the frame. The evaluation skips and lists such a frame as
+    unreadable; any other exception raised by a detector is a bug and propagates with its traceback."""
+
+
 @dataclass
 class Frame:
     """An RGB-D frame with its labels.

@@ -61,7 +61,7 @@ from . import metrics, models
 from . import rectangles as rect
 from .detectors import Detections, Detector, register
 from .features import jiang as J
-from .frame import Frame
+from .frame import Frame, FrameError
 from .learn.svm_rank import SVMRank, select_C
 from .search import max_sum_rectangles
 
@@ -299,7 +299,7 @@ class Jiang2011(Detector):
     # ---------------------------------------------------------------- public API
     def _check_frame(self, frame: Frame) -> None:
         if self.use_depth and not frame.has_depth:
-            raise ValueError(f"{self.name} needs depth, but frame {frame.name!r} has none")
+            raise FrameError(f"{self.name} needs depth, but frame {frame.name!r} has none")
 
     def fit(self, frames: list[Frame]) -> Jiang2011:
         """Train both steps on labelled frames (see the module docstring). Frames without depth (for an RGB-D

@@ -36,7 +36,7 @@ import cv2
 import numpy as np
 
 from .. import rectangles as rect
-from ..frame import Frame
+from ..frame import Frame, FrameError
 from ..search import strip_bounds
 from . import filters
 
@@ -91,11 +91,11 @@ def prepare(frame: Frame, scale: int, use_depth: bool) -> Prepared:
     n_filled = 0
     if use_depth:
         if frame.depth is None:
-            raise ValueError(f"frame {frame.name!r} has no depth map; an RGB-D method needs one")
+            raise FrameError(f"frame {frame.name!r} has no depth map; an RGB-D method needs one")
         try:
             filled, n_filled = filters.fill_depth(frame.depth)
         except ValueError as e:
-            raise ValueError(f"frame {frame.name!r}: {e}") from e
+            raise FrameError(f"frame {frame.name!r}: {e}") from e
         d = cv2.resize(filled, size, interpolation=cv2.INTER_AREA)
         chans.append(np.stack([filters.normalise_depth(d), d]))
     return Prepared(scale, (size[1], size[0]), (h, w), np.concatenate(chans).astype(np.float32), use_depth, n_filled)
