@@ -65,17 +65,7 @@ from .frame import Frame, FrameError
 from .learn.svm_rank import SVMRank, select_C
 from .search import max_sum_rectangles
 
-# Jiang 2011 Table I (offline test set of 128 images, 9 categories; % correct, top-1). Point metric threshold not
-# stated in the paper. Keys: our method names; "general" is the paper's only general-training column.
-PAPER_TABLE1_AVERAGE = {
-    "jiang2011-one-step-rgb": {"point": 87.6, "rectangle": 74.7, "training": "object-specific"},
-    "jiang2011-two-step-rgb": {"point": 94.6, "rectangle": 85.5, "training": "object-specific"},
-    "jiang2011-two-step-rgbd": {"point": 98.2, "rectangle": 95.4, "training": "object-specific"},
-    "jiang2011-two-step-rgbd (general)": {"point": 98.2, "rectangle": 96.8, "training": "general"},
-}
-# What later work reports for Jiang 2011 on the full Cornell set with the Cornell metric (e.g. Lenz, Lee, Saxena
-# 2015, Table; repeated by Redmon & Angelova 2015): % correct, 5-fold cross-validation.
-LATER_WORK_CORNELL = {"image-wise": 60.5, "object-wise": 58.3}
+# Jiang 2011's published numbers (Tables I and II) are in grasplib.papers.
 
 
 def outside_penalty(F: np.ndarray, valid: np.ndarray, n_max: int, m_max: int) -> float:
