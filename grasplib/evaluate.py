@@ -40,16 +40,11 @@ import numpy as np
 
 from . import detectors, metrics, paths
 from .cli import UserError
-from .frame import Frame
+from .frame import Frame, FrameError
 
 POINT_THRESHOLD_PX = 20.0
 TOP_K = (1, 3, 5, 10)
 UNREADABLE = "unreadable (see 'unreadable')"
-METRIC_PROTOCOL = {
-    "point": "top-1 centre within {t:g} px of some positive label's centre (Saxena's point metric)",
-    "rectangle": "top-1 angle error <= 30 deg and |G ∩ G*|/|G| >= 0.5 for some positive (Jiang 2011 §VI)",
-    "cornell": "top-1 angle difference < 30 deg and Jaccard > 0.25 with some positive (Cornell metric)",
-}
 
 
 @dataclass(frozen=True)
@@ -114,14 +109,17 @@ def train_frames(method: str, frames: list[Frame], seed: int = 0, **config) -> d
 
 def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable],
                     point_threshold: float = POINT_THRESHOLD_PX, per_image: bool = False, strict: bool = True) -> dict:
-    """Top-1 accuracy of a trained detector on ``frames`` by the three metrics (see the module docstring).
+    """Accuracy of a trained detector on ``frames`` by every metric of :data:`grasplib.metrics.TOP1_METRICS`
+    (point, rectangle, Cornell) and, on frames with graded labels, :data:`grasplib.metrics.RANKING_METRICS`
+    (NDCG@10).
 
-    Frames without a positive label, frames without depth for a detector that needs depth, and frames the detector's
-    ``skip_reason`` rejects (a baseline that segments needs a background depth frame) are skipped and counted by
-    reason. A frame on which nothing is detected counts as wrong by every metric (and is counted). An
-    :class:`Unreadable` item (from :func:`iter_folder` with ``strict=False``), and with ``strict=False`` a frame
-    the detector refuses with a ``ValueError`` (its message names the frame), is skipped as ``unreadable``, listed
-    under ``unreadable`` ``[{image_id, error}]`` and warned about on stderr; with ``strict`` such a frame raises.
+    Frames without a positive label and frames the detector's ``skip_reason`` rejects (no depth for an RGB-D
+    method, nothing to segment for a baseline) are skipped and counted by reason. A frame on which nothing is
+    detected counts as wrong by every metric (and is counted). An :class:`Unreadable` item (from
+    :func:`iter_folder` with ``strict=False``), and with ``strict=False`` a frame the detector refuses with a
+    :class:`~grasplib.frame.FrameError` (its message names the frame), is skipped as ``unreadable``, listed under
+    ``unreadable`` ``[{image_id, error}]`` and warned about on stderr; with ``strict`` such a frame raises. Any
+    other exception of a detector is a bug and propagates.
 
     Returns
     -------
@@ -131,17 +129,20 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     image counts when one of the detector's ``k`` best rectangles is correct: how much a better ranking of the
     same rectangles could gain), ``images_evaluated``, ``images_skipped`` ``{reason: count}``, ``no_detection``,
     ``skipped_rectangles`` (``count`` and ``where`` ``[{file, line, reason}]``: the label rectangles the reader left
-    out, as ``inspect`` lists them),
-    ``metrics`` (the protocol of each metric) and, if ``per_image``, ``per_image`` ``[{image_id, object_name,
-    point, rectangle, cornell, rectangle_rank, cornell_rank}]``, a rank being the 0-based position of the first correct
-    rectangle (``None``: none of them is).
+    out, as ``inspect`` lists them), ``metrics`` (the protocol of each metric), on graded frames ``ranking``
+    ``{ndcg@10: mean}`` and ``ranking_images``, and, if ``per_image``, ``per_image`` ``[{image_id, object_name,
+    point, rectangle, cornell, rectangle_rank, cornell_rank[, ndcg@10]}]``, a rank being the 0-based position of
+    the first correct rectangle (``None``: none of them is).
     """
     from .datasets import cornell
 
+    top1, ranking = metrics.TOP1_METRICS, metrics.RANKING_METRICS
+    ranked = [m for m in top1.values() if m.ranked]
     skipped: Counter = Counter()
-    correct: Counter = Counter({"point": 0, "rectangle": 0, "cornell": 0})
+    correct: Counter = Counter({name: 0 for name in top1})
     rows, evaluated, none = [], 0, 0
-    ranks: dict[str, list] = {"rectangle": [], "cornell": []}
+    ranks: dict[str, list] = {m.name: [] for m in ranked}
+    list_scores: dict[str, list] = {name: [] for name in ranking}
     unreadable: list[Unreadable] = []
     dropped_labels: list[dict] = []  # NaN rectangles the reader left out of the test images' label files
 
@@ -163,7 +164,7 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
             continue
         try:
             d = det.detect(f)
-        except ValueError as e:
+        except FrameError as e:  # the input's problem; any other exception is a bug and keeps its traceback
             if strict:
                 raise
             skip(Unreadable(f.meta.get("image_id"), str(e)))
@@ -171,19 +172,24 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
         evaluated += 1
         if len(d) == 0:
             none += 1
-        rank = {"rectangle": _first_correct(d.corners, f.positives, metrics.rectangle_metric),
-                "cornell": _first_correct(d.corners, f.positives, metrics.cornell_metric)}
-        ok = {"point": len(d) > 0 and metrics.point_metric(d.best, f.positives, point_threshold),
-              "rectangle": rank["rectangle"] == 0, "cornell": rank["cornell"] == 0}
+        rank = {m.name: _first_correct(d.corners, f.positives, m, point_threshold) for m in ranked}
+        ok = {name: (rank[name] == 0 if name in rank
+                     else len(d) > 0 and bool(m.accepts(d.best, f.positives, point_threshold)))
+              for name, m in top1.items()}
         correct.update({k: int(v) for k, v in ok.items()})
         for k, r in rank.items():
             ranks[k].append(r)
+        graded = {}
+        if f.grades is not None and len(f.grades) == len(f.positives):
+            graded = {name: round(float(m.score(d.corners, f.positives, f.grades)), 4) for name, m in ranking.items()}
+            for name, v in graded.items():
+                list_scores[name].append(v)
         if per_image:
             rows.append({"image_id": f.meta.get("image_id"), "object_name": f.meta.get("object_name"), **ok,
-                         "rectangle_rank": rank["rectangle"], "cornell_rank": rank["cornell"]})
+                         **{f"{k}_rank": r for k, r in rank.items()}, **graded})
     if unreadable:
         skipped[UNREADABLE] = len(unreadable)
-    acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in ("point", "rectangle", "cornell")}
+    acc = {k: (round(correct[k] / evaluated, 4) if evaluated else None) for k in top1}
     top_k = {m: {str(k): (round(sum(r is not None and r < k for r in rs) / evaluated, 4) if evaluated else None)
                  for k in TOP_K} for m, rs in ranks.items()}
     wilson = {k: ([round(b, 4) for b in metrics.wilson_interval(correct[k], evaluated)] if evaluated else None)
@@ -192,7 +198,10 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
            "images_evaluated": evaluated,
            "images_skipped": dict(sorted(skipped.items())), "no_detection": none,
            "skipped_rectangles": {"count": len(dropped_labels), "where": dropped_labels},
-           "metrics": {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}}
+           "metrics": metric_protocols(point_threshold)}
+    if any(list_scores.values()):
+        out["ranking"] = {name: round(float(np.mean(v)), 4) for name, v in list_scores.items() if v}
+        out["ranking_images"] = max(len(v) for v in list_scores.values())
     if unreadable:
         out["unreadable"] = [{"image_id": u.image_id, "error": u.error} for u in unreadable]
     if per_image:
@@ -200,9 +209,16 @@ def evaluate_frames(det: detectors.Detector, frames: Iterable[Frame | Unreadable
     return out
 
 
-def _first_correct(corners: np.ndarray, positives: np.ndarray, metric) -> int | None:
+def _first_correct(corners: np.ndarray, positives: np.ndarray, metric: metrics.Top1Metric,
+                   point_threshold: float) -> int | None:
     """The 0-based rank of the first of the ranked ``corners`` ``(N, 4, 2)`` that ``metric`` accepts, else ``None``."""
-    return next((i for i, c in enumerate(corners) if metric(c, positives)), None)
+    return next((i for i, c in enumerate(corners) if metric.accepts(c, positives, point_threshold)), None)
+
+
+def metric_protocols(point_threshold: float = POINT_THRESHOLD_PX) -> dict[str, str]:
+    """The protocol text of every metric the evaluation reports (as each result file carries it)."""
+    every = {**metrics.TOP1_METRICS, **metrics.RANKING_METRICS}
+    return {name: m.protocol.format(t=point_threshold) for name, m in every.items()}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -245,7 +261,7 @@ def repeated(runs: list[dict]) -> dict:
     n = {len(r["images"]) for r in runs}
     if len(n) != 1:
         raise ValueError(f"the runs evaluated different numbers of images: {sorted(n)}")
-    correct = {m: [sum(bool(row[m]) for row in r["images"]) for r in runs] for m in METRIC_PROTOCOL}
+    correct = {m: [sum(bool(row[m]) for row in r["images"]) for r in runs] for m in metrics.TOP1_METRICS}
     return {"method": runs[0]["method"], "seeds": [r["seed"] for r in runs], "images": n.pop(),
             "correct": correct,
             "correct_mean": {m: round(float(np.mean(v)), 2) for m, v in correct.items()},
@@ -319,7 +335,7 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
                 i = int(row["image_id"])
                 out["images"].append({**row, **where, "image_id": i, "object_id": object_ids.get(i)})
     out["images"].sort(key=lambda r: (r["fold"], r["image_id"]) if inner else r["image_id"])
-    out["metrics"] = {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}
+    out["metrics"] = metric_protocols(point_threshold)
     return out
 
 
@@ -408,7 +424,7 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
                                   "object_name": m["object_name"], "category": m["category"],
                                   "scene": m["scene"]})
     out["images"].sort(key=lambda r: r["image_id"])
-    out["metrics"] = {k: v.format(t=point_threshold) for k, v in METRIC_PROTOCOL.items()}
+    out["metrics"] = metric_protocols(point_threshold)
     return out
 
 
@@ -452,7 +468,7 @@ def run(args: argparse.Namespace) -> int:
     det = detectors.create(args.method, seed=args.seed)
     try:
         det.fit(train)
-    except ValueError as e:
+    except FrameError as e:
         raise UserError(f"training {args.method} failed: {e}") from None
     result = {"method": args.method, "seed": args.seed,
               "train": [paths.relative(d) for d in args.train], "test": paths.relative(args.test),
@@ -480,7 +496,7 @@ def summarise(result: dict, key: str = "object_name") -> dict:
     Returns ``{"groups": {name: {"images", "point", "rectangle", "cornell"}}, "mean_over_groups": {...},
     "over_images": {...}, "images": n}`` with accuracies as fractions.
     """
-    metrics_ = ("point", "rectangle", "cornell")
+    metrics_ = tuple(metrics.TOP1_METRICS)
     groups: dict = {}
     for row in result["images"]:
         groups.setdefault(str(row.get(key)), []).append(row)

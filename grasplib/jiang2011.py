@@ -306,7 +306,7 @@ class Jiang2011(Detector):
             else:
                 usable.append(f)
         if not usable:
-            raise ValueError(f"{self.name}: no usable training frame among {len(frames)} (skipped: {skipped})")
+            raise FrameError(f"{self.name}: no usable training frame among {len(frames)} (skipped: {skipped})")
         if self.use_depth:  # the training frames' kind; a mixed set is trained on z
             kinds = {f.depth_kind for f in usable}
             self.depth_kind = kinds.pop() if len(kinds) == 1 else "z"
