@@ -38,6 +38,48 @@ class Intrinsics:
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in ("fx", "fy", "cx", "cy", "width", "height")}
 
+    @classmethod
+    def from_matrix(cls, K, width: int, height: int, where: str = "the camera matrix") -> Intrinsics:
+        """Intrinsics from a ``3×3`` camera matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` (zero skew ``s``, as
+        the pinhole model here assumes). Raises ``ValueError`` naming ``where`` for another shape, a non-finite or
+        non-positive focal length, a skew or a last row other than ``0 0 1``."""
+        try:
+            m = np.asarray(K, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: not a matrix of numbers") from None
+        if m.shape != (3, 3):
+            raise ValueError(f"{where}: a camera matrix is 3×3, got shape {m.shape}")
+        if not np.all(np.isfinite(m)):
+            raise ValueError(f"{where}: the camera matrix holds a non-finite value")
+        if not np.allclose(m[2], [0.0, 0.0, 1.0]) or abs(m[1, 0]) > 1e-9:
+            raise ValueError(f"{where}: a camera matrix's last row is 0 0 1 and its [1, 0] entry 0, got {m.tolist()}")
+        if abs(m[0, 1]) > 1e-6 * abs(m[0, 0]):
+            raise ValueError(f"{where}: skew {m[0, 1]:g} is not supported (pinhole with square axes)")
+        if m[0, 0] <= 0 or m[1, 1] <= 0:
+            raise ValueError(f"{where}: focal lengths must be positive, got fx={m[0, 0]:g}, fy={m[1, 1]:g}")
+        return cls(float(m[0, 0]), float(m[1, 1]), float(m[0, 2]), float(m[1, 2]), int(width), int(height))
+
+
+def rigid_transform(T, where: str = "the transform", tol: float = 1e-4) -> np.ndarray:
+    """``T`` as a ``4×4`` float array after checking it is a rigid transform (rotation with determinant +1,
+    orthonormal within ``tol``, last row ``0 0 0 1``); ``ValueError`` naming ``where`` otherwise."""
+    try:
+        m = np.asarray(T, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: not a matrix of numbers") from None
+    if m.shape != (4, 4):
+        raise ValueError(f"{where}: a rigid transform is 4×4, got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"{where}: the transform holds a non-finite value")
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
+        raise ValueError(f"{where}: the last row of a rigid transform is 0 0 0 1, got {m[3].tolist()}")
+    R = m[:3, :3]
+    err = float(np.abs(R.T @ R - np.eye(3)).max())
+    if err > tol or np.linalg.det(R) < 0:
+        raise ValueError(f"{where}: the upper-left 3×3 is not a rotation (|RᵀR − I| = {err:.2g}, "
+                         f"det = {np.linalg.det(R):.3g}); give metres and a proper rotation, no scale or mirror")
+    return m
+
 
 # Nominal Kinect v1 RGB intrinsics at 640×480 (the Cornell dataset's sensor); used when a dataset gives none.
 KINECT_V1 = Intrinsics(fx=525.0, fy=525.0, cx=319.5, cy=239.5, width=640, height=480)
@@ -141,6 +183,30 @@ class GripperPose:
     @property
     def approach(self) -> np.ndarray:
         return self.rotation[:, 2]
+
+    @property
+    def closing(self) -> np.ndarray:
+        return self.rotation[:, 0]
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """The ``4×4`` pose: the hand frame (closing, plate, approach axes) at ``position``."""
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.rotation, self.position
+        return T
+
+    def transformed(self, T: np.ndarray) -> GripperPose:
+        """This pose expressed in another frame, ``T`` the ``4×4`` rigid transform from this pose's frame to it
+        (e.g. camera → robot base); widths are unchanged."""
+        T = np.asarray(T, float)
+        return GripperPose(position=T[:3, :3] @ self.position + T[:3, 3], rotation=T[:3, :3] @ self.rotation,
+                           width=self.width, jaw=self.jaw)
+
+    def to_dict(self, decimals: int = 4) -> dict:
+        """JSON-ready: position, approach and closing directions, opening width and jaw (metres)."""
+        r = lambda v: [round(float(x), decimals) for x in v]  # noqa: E731
+        return {"position": r(self.position), "approach": r(self.approach), "closing": r(self.closing),
+                "width": round(float(self.width), decimals), "jaw": round(float(self.jaw), decimals)}
 
 
 class DepthMissingError(ValueError):

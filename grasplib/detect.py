@@ -1,9 +1,13 @@
-"""``python -m grasplib detect``: run a saved detector on one RGB(-D) image and print its ranked rectangles as JSON.
+"""``python -m grasplib detect``: run a saved detector of any method on one RGB(-D) image and print its ranked
+grasps as JSON.
 
 The model file comes from ``python -m grasplib evaluate … --save-model FILE``. Output: one JSON object with the
 method, the image size and ``rectangles``, best first, each with ``rank``, ``score``, ``corners`` (four ``[x, y]``
-in the order of :mod:`grasplib.rectangles`: ``v0→v1`` along the closing direction) and ``centre``
-``{x, y, theta_deg, w, h}``. ``--draw OUT.png`` also draws them (Jiang's colours) on the image.
+in the order of :mod:`grasplib.rectangles`: ``v0→v1`` along the closing direction), ``centre``
+``{x, y, theta_deg, w, h}`` and, with depth, ``pose_camera`` ``{position, approach, closing, width, jaw}`` (metres,
+the camera frame of :mod:`grasplib.camera`; :mod:`grasplib.grasps`). ``--intrinsics K.json`` gives the camera
+matrix (``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``); ``--camera-to-robot T.json`` a 4×4 rigid transform, which adds
+``pose_robot``. ``--draw OUT.png`` also draws the rectangles (Jiang's colours) on the image.
 """
 
 from __future__ import annotations
@@ -14,12 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import models, paths
-from . import rectangles as rect
-from .camera import DEPTH_KINDS, KINECT_V1, Intrinsics
+from . import grasps, models, paths
+from .camera import DEPTH_KINDS, KINECT_V1, Intrinsics, rigid_transform
 from .cli import UserError
 from .datasets.depth_files import DEFAULT_UNIT
-from .frame import Frame
+from .frame import Frame, FrameError
 
 
 def load_detector(path: Path | str):
@@ -32,8 +35,18 @@ def load_detector(path: Path | str):
         raise UserError(str(e)) from None
 
 
+def read_matrix(path: Path, what: str) -> np.ndarray:
+    """A matrix from a JSON file (nested lists of numbers); errors name the file."""
+    if not path.is_file():
+        raise UserError(f"{path} does not exist")
+    try:
+        return np.asarray(json.loads(path.read_text()), dtype=float)
+    except (ValueError, TypeError) as e:
+        raise UserError(f"{path}: not a JSON matrix of numbers for {what} ({e})") from None
+
+
 def read_image(rgb_path: Path, depth_path: Path | None, depth_kind: str | None = None,
-               depth_unit: float | None = None) -> Frame:
+               depth_unit: float | None = None, intrinsics: Path | None = None) -> Frame:
     """A Frame from an RGB image file and an optional depth file of any format
     :func:`grasplib.datasets.depth_files.read_depth_file` reads (a float TIFF of metres, a 16-bit PNG or TIFF
     of ``depth_unit`` m steps, a ``.npy``, a Cornell point cloud), of ``depth_kind`` (default: what the file
@@ -58,20 +71,12 @@ def read_image(rgb_path: Path, depth_path: Path | None, depth_kind: str | None =
             raise UserError(str(e)) from None
         depth, kind, K = d.depth, d.kind, d.K or K
         meta["depth_units"] = d.units
+    if intrinsics is not None:
+        try:
+            K = Intrinsics.from_matrix(read_matrix(intrinsics, "the camera matrix"), w, h, str(intrinsics))
+        except ValueError as e:
+            raise UserError(str(e)) from None
     return Frame(rgb=rgb, depth=depth, K=K, meta=meta, depth_kind=depth_kind or kind)
-
-
-def rectangles_json(corners: np.ndarray, scores: np.ndarray) -> list[dict]:
-    """Ranked rectangles as JSON-ready dicts (corners and centre form, 3 decimals)."""
-    out = []
-    for i, (c, s) in enumerate(zip(corners, scores, strict=True)):
-        x, y, th, w, h = rect.corners_to_centre(c)[0]
-        out.append({"rank": i + 1, "score": round(float(s), 6),
-                    "corners": [[round(float(a), 3), round(float(b), 3)] for a, b in c],
-                    "centre": {"x": round(float(x), 3), "y": round(float(y), 3),
-                               "theta_deg": round(float(np.degrees(th)), 3), "w": round(float(w), 3),
-                               "h": round(float(h), 3)}})
-    return out
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -87,6 +92,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="what the depth values measure: z (along the optical axis) or range (from the camera "
                         "centre); default: a float TIFF's own tag, else range, as the Cornell d.tiff files; z "
                         "for a camera's integer image, a .npy or a point cloud")
+    p.add_argument("--intrinsics", metavar="K.json",
+                   help="the camera matrix as JSON [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] (default: the point "
+                        "cloud's, else a Kinect v1's at 640×480, else a 43° vertical field of view)")
+    p.add_argument("--camera-to-robot", metavar="T.json",
+                   help="a 4×4 rigid transform (JSON, metres) from the camera frame to the robot base: adds each "
+                        "grasp's pose in the robot frame")
     p.add_argument("--top", type=int, default=5, help="how many rectangles to print (default 5)")
     p.add_argument("--draw", metavar="OUT.png", help="draw the printed rectangles on the image into this file")
 
@@ -97,19 +108,29 @@ def run(args: argparse.Namespace) -> int:
     for flag, given in (("--depth-kind", args.depth_kind), ("--depth-unit", args.depth_unit)):
         if given is not None and not args.depth:
             raise UserError(f"{flag} says how to read the --depth file: give --depth as well")
+    T = None
+    if args.camera_to_robot:
+        try:
+            T = rigid_transform(read_matrix(Path(args.camera_to_robot), "the camera-to-robot transform"),
+                                args.camera_to_robot)
+        except ValueError as e:
+            raise UserError(str(e)) from None
     det = load_detector(Path(args.model))
-    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind, args.depth_unit)
+    frame = read_image(Path(args.rgb), Path(args.depth) if args.depth else None, args.depth_kind, args.depth_unit,
+                       Path(args.intrinsics) if args.intrinsics else None)
     if det.needs_depth and not frame.has_depth:
         raise UserError(f"method {det.name} needs depth: pass --depth (a depth TIFF, PNG, .npy or point cloud)")
     try:
-        d = det.detect(frame)
-    except ValueError as e:
+        found = grasps.detect_grasps(det, frame, top=None, camera_to_robot=T)
+    except FrameError as e:
         raise UserError(f"{args.rgb}: {e}") from None
-    k = min(args.top, len(d))
+    k = min(args.top, len(found))
     result = {"method": det.name, "image": paths.relative(args.rgb), "size": list(frame.shape),
-              "depth": paths.relative(args.depth) if args.depth else None, "n_detected": len(d),
+              "depth": paths.relative(args.depth) if args.depth else None, "n_detected": len(found),
+              "intrinsics": {k_: round(v, 4) if isinstance(v, float) else v for k_, v in frame.K.to_dict().items()},
               **({"depth_read_as": f"{frame.depth_kind}, {frame.meta['depth_units']}"} if args.depth else {}),
-              "rectangles": rectangles_json(d.corners[:k], d.scores[:k])}
+              **({"camera_to_robot": paths.relative(args.camera_to_robot)} if T is not None else {}),
+              "rectangles": [g.to_dict() for g in found[:k]]}
     if args.draw:
         import matplotlib
 
@@ -122,10 +143,11 @@ def run(args: argparse.Namespace) -> int:
         fig, ax = plt.subplots(figsize=(w / 100, h / 100), dpi=100)
         ax.imshow(frame.rgb)
         ax.set_axis_off()
+        corners = np.array([g.rectangle for g in found[:k]]).reshape(-1, 4, 2)
         if k > 1:
-            draw_rectangles(ax, d.corners[1:k], lw=1.0, alpha=0.5)
+            draw_rectangles(ax, corners[1:k], lw=1.0, alpha=0.5)
         if k:
-            draw_rectangles(ax, d.corners[:1], lw=2.0)
+            draw_rectangles(ax, corners[:1], lw=2.0)
         out = Path(args.draw)
         out.parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(out, dpi=100, bbox_inches="tight", pad_inches=0, metadata={"Software": None})

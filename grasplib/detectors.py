@@ -155,6 +155,12 @@ class Detector(abc.ABC):
         return None
 
     @classmethod
+    def quick_config(cls) -> dict:
+        """Constructor keywords for a small, fast training (the contract tests, smoke runs of the benchmark): the
+        method's shape and behaviour, not its accuracy. None by default."""
+        return {}
+
+    @classmethod
     def dataset_config(cls, dataset: str) -> dict:
         """Constructor keywords this method wants on ``dataset`` (one of :data:`DATASETS`); none by default."""
         if dataset not in DATASETS:

@@ -19,9 +19,10 @@ OPENING_COLOUR = "#ff2020"
 
 
 def savefig(fig: plt.Figure, name: str, dpi: int = 110, folder: Path | None = None) -> Path:
-    """Write ``figures/<name>.png`` (or ``folder/<name>.png``) without volatile metadata (no software version or
-    date), so a re-run writes the same bytes. Returns the path written."""
-    folder = paths.FIGURES if folder is None else Path(folder)
+    """Write ``<name>.png`` into :func:`grasplib.paths.figures` (``figures/`` unless ``$GRASPLIB_FIGURES`` says
+    otherwise) or into ``folder``, without volatile metadata (no software version or date), so a re-run writes the
+    same bytes. Returns the path written."""
+    folder = paths.figures() if folder is None else Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     out = folder / f"{name}.png"
     fig.savefig(out, dpi=dpi, metadata={"Software": None}, bbox_inches="tight", pad_inches=0.05)

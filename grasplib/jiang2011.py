@@ -150,6 +150,11 @@ class Jiang2011(Detector):
         return self.use_depth
 
     @classmethod
+    def quick_config(cls) -> dict:
+        return {"mining_rounds": 1, "Cs": (1e-4, 1e-3), "random_negatives": 10, "jitter_negatives": 5,
+                "mined_per_image": 15, "top": 30}
+
+    @classmethod
     def dataset_config(cls, dataset: str) -> dict:
         """On the simulated dataset every variant keeps the wide 5–95 % size prior (two-step RGB-D's own default,
         10–90 %, was chosen on the real images' human labels): its physics labels span an object plus the

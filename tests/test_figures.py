@@ -1,4 +1,9 @@
-"""savefig writes stable bytes: re-running a notebook does not change a committed figure."""
+"""savefig writes stable bytes: re-running a notebook does not change a committed figure; and it writes where
+``$GRASPLIB_FIGURES`` says, so a test run never touches ``figures/``."""
+
+import os
+import subprocess
+import sys
 
 import matplotlib
 
@@ -6,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from grasplib import figures  # noqa: E402
+from grasplib import figures, paths  # noqa: E402
 from grasplib import rectangles as R  # noqa: E402
 
 
@@ -32,3 +37,29 @@ def test_draw_rectangles_uses_jiangs_colours():
     # v0→v1 (opening) red, v1→v2 (plate) blue, alternating
     assert colours == [figures.OPENING_COLOUR, figures.PLATE_COLOUR] * 2
     plt.close(fig)
+
+
+def _tree(folder):
+    return {p.name: p.stat().st_mtime_ns for p in folder.iterdir()} if folder.is_dir() else {}
+
+
+def test_savefig_writes_into_the_folder_the_environment_names_and_not_into_figures(tmp_path, monkeypatch):
+    committed = paths.REPO / "figures"
+    before = _tree(committed)
+    monkeypatch.setenv("GRASPLIB_FIGURES", str(tmp_path / "out"))
+    out = figures.savefig(make_figure(), "00_probe")
+    plt.close("all")
+    assert out == tmp_path / "out" / "00_probe.png" and out.is_file()
+    assert paths.relative(out) == "figures/00_probe.png"  # what a notebook prints does not depend on the folder
+    assert _tree(committed) == before
+    monkeypatch.setenv("GRASPLIB_FIGURES", "")  # empty is unset: the repository's figures/
+    assert paths.figures() == committed
+
+
+def test_the_test_run_sends_figures_to_a_temporary_folder_that_kernels_inherit():
+    # conftest.py sets it before any test; nbval's kernels are child processes and see the same value
+    folder = os.environ.get("GRASPLIB_FIGURES")
+    assert folder and not paths.figures().resolve().is_relative_to(paths.REPO.resolve())
+    child = subprocess.run([sys.executable, "-c", "from grasplib import paths; print(paths.figures())"],
+                           capture_output=True, text=True, check=True).stdout.strip()
+    assert child == folder

@@ -137,3 +137,27 @@ def test_evaluation_counts_the_rank_of_the_first_correct_rectangle():
     none = evaluate.evaluate_frames(Ranked(-1), [frame], per_image=True)
     assert none["no_detection"] == 1 and none["per_image"][0]["rectangle_rank"] is None
     assert none["top_k"]["rectangle"]["10"] == 0.0
+
+
+def test_detection_ndcg_is_one_for_the_labels_in_grade_order_and_counts_each_label_once():
+    labels = R.centre_to_corners(np.array([[100.0, 100.0, 0.0, 40.0, 20.0], [300.0, 200.0, 0.5, 40.0, 20.0],
+                                           [500.0, 300.0, 1.0, 40.0, 20.0]]))
+    grades = np.array([1.0, 2.0, 0.0])
+    best_first = labels[[1, 0, 2]]
+    assert M.detection_ndcg(best_first, labels, grades) == pytest.approx(1.0)
+    worse = M.detection_ndcg(labels[[0, 1, 2]], labels, grades)
+    expected = (1 + 3 / np.log2(3)) / (3 + 1 / np.log2(3))
+    assert worse == pytest.approx(expected)
+    # the Very Good label found twice gains once: the duplicate at rank 2 takes nothing
+    dup = M.detection_ndcg(labels[[1, 1]], labels, grades)
+    assert dup == pytest.approx(3 / (3 + 1 / np.log2(3)))
+    assert M.detection_ndcg(np.zeros((0, 4, 2)), labels, grades) == 0.0
+    assert M.detection_ndcg(labels, labels, np.zeros(3)) == 0.0
+
+
+def test_every_registered_metric_states_its_protocol():
+    from grasplib import evaluate
+
+    protocols = evaluate.metric_protocols(15)
+    assert set(protocols) == set(M.TOP1_METRICS) | set(M.RANKING_METRICS)
+    assert "15 px" in protocols["point"] and all(protocols.values())

@@ -65,7 +65,7 @@ class OfflineWindow:
 
     def _renumber(self, x):
         """meshcat names geometries and materials by time-based ``uuid1``; renumber them in order of first use so
-        that the same scene exports the same bytes (figures/ must not change on a re-run)."""
+        that the same scene exports the same bytes (a committed replay must not change on a re-run)."""
         if isinstance(x, dict):
             return {k: self._renumber(v) for k, v in x.items()}
         if isinstance(x, list):
@@ -407,7 +407,8 @@ def record(client=None, fps: float = 10.0, detail: str = "collision", vis=None) 
 
 def export_html(obj, path: Path | str | None = None, name: str = "trial") -> Path:
     """Write a visualizer's scene, or a :class:`Recording` with its animation, as one self-contained HTML file
-    (``Visualizer.static_html()``) — default ``figures/<name>.html``. Returns the path written."""
+    (``Visualizer.static_html()``) — default ``<name>.html`` in :func:`grasplib.paths.figures` (``figures/`` unless
+    ``$GRASPLIB_FIGURES`` says otherwise). Returns the path written."""
     if isinstance(obj, Recording):
         obj.finish()
         vis = obj.vis
@@ -415,7 +416,7 @@ def export_html(obj, path: Path | str | None = None, name: str = "trial") -> Pat
         vis = obj
     else:
         raise TypeError(f"export_html takes a meshcat.Visualizer or a Recording, got {type(obj).__name__}")
-    out = Path(path) if path is not None else paths.FIGURES / f"{name}.html"
+    out = Path(path) if path is not None else paths.figures() / f"{name}.html"
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")
     tmp.write_text(vis.static_html())
