@@ -1,19 +1,20 @@
-"""Baseline detectors for the robot trials (issue #5): a random candidate, centroid + principal axis, and an oracle.
+"""Baseline detectors: a random candidate, centroid + principal axis, and an oracle.
 
 * ``random-candidate`` — the analogue of Zhang 2019's "No RF" column (Table 1, §4.2: "randomly choose one rectangle
-  from our MIP algorithm output"): one rectangle drawn at random from the dataset's candidate sampler
-  (:func:`grasplib.sim.labelling.sample_candidates`: antipodal pairs on depth edges plus random rectangles, issue
-  #3), run on the frame's sensor depth and on the objects segmented by background subtraction — the ground-truth
-  object ids are not used. :func:`sample_on_mask` is a simpler sampler kept for frames without depth edges.
+  from our MIP algorithm output"): one rectangle drawn at random from the dataset's candidate sampler (antipodal
+  pairs on depth edges plus random rectangles), run on the frame's sensor depth and on the segmented objects — the
+  ground-truth object ids are not used when the frame has something to segment with. :func:`sample_on_mask` is a
+  simpler sampler for frames without depth (or without depth edges).
 * ``centroid-axis`` — the classic heuristic: the centroid of the largest segmented object, closing across its minor
   principal axis, opening as wide as the object there plus a margin.
 * ``oracle`` — the best physics-labelled rectangle of the frame (highest grade, Le 2010's Bad / Good / Very Good),
   so that a trial's failure with it is an execution failure, not a perception one.
 
-Segmentation (:func:`object_mask`) follows Zhang 2019 §3.1's depth background subtraction (Eq. 6): a pixel is an
-object pixel when it is nearer than the empty-table background frame by more than a threshold; without a background
-frame the frame's per-pixel object ids are used. Rectangles follow :mod:`grasplib.rectangles` (centre form
-``(x, y, theta, w, h)``, ``theta`` of the closing direction, pixels).
+The objects come from :func:`grasplib.segmentation.segment`: depth background subtraction (Zhang 2019 Eq. 6) on
+the simulated renders, the support surface fitted to the depth and the colour difference to the empty-scene image
+on the real Cornell images; the source a frame's mask came from is ``Detections.meta["segmentation"]``.
+Rectangles follow :mod:`grasplib.rectangles` (centre form ``(x, y, theta, w, h)``, ``theta`` of the closing
+direction, pixels).
 """
 
 from __future__ import annotations
@@ -22,67 +23,14 @@ import cv2
 import numpy as np
 
 from . import rectangles as rect
+from . import segmentation
 from .detectors import Detections, Detector, register
-from .frame import Frame, FrameError
+from .frame import Frame
+from .segmentation import components, extent_along, object_mask  # noqa: F401 — object_mask: the trials' tests
 
 # jaw size of a baseline rectangle relative to its opening (Zhang 2019 Alg. 2: height = 0.4 × width)
 JAW_RATIO = 0.4
 MIN_JAW_PX = 10.0
-
-
-def _has_background_depth(frame: Frame) -> bool:
-    return frame.background is not None and frame.background.depth is not None and frame.depth is not None
-
-
-def has_object_mask(frame: Frame) -> bool:
-    """Whether :func:`object_mask` can segment ``frame`` (a background depth frame and depth, or object ids)."""
-    return _has_background_depth(frame) or frame.object_ids is not None
-
-
-def object_mask(frame: Frame, threshold: float = 0.006, min_pixels: int = 30) -> np.ndarray:
-    """Object pixels ``H×W`` bool of a frame (Zhang 2019 Eq. 6: depth background subtraction).
-
-    With ``frame.background`` depth: pixels nearer than the background by more than ``threshold`` metres (both
-    readings valid), cleaned by a 3×3 morphological opening. Otherwise ``frame.object_ids > 0``. Connected
-    components smaller than ``min_pixels`` are dropped. Raises ``ValueError`` when the frame has neither.
-    """
-    if not has_object_mask(frame):
-        raise FrameError(f"frame {frame.name!r} has neither a background depth frame nor object ids: "
-                         "no object mask can be computed")
-    if _has_background_depth(frame):
-        bg, d = frame.background.depth, frame.depth
-        with np.errstate(invalid="ignore"):
-            mask = np.isfinite(bg) & np.isfinite(d) & (bg - d > threshold)
-        mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
-    else:
-        mask = frame.object_ids > 0
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
-    keep = np.zeros(n, bool)
-    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_pixels
-    return keep[labels]
-
-
-def components(mask: np.ndarray) -> list[np.ndarray]:
-    """Connected components of a mask as pixel arrays ``(K, 2)`` of ``(x, y)``, largest first (ties: by label)."""
-    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
-    comps = []
-    for k in range(1, n):
-        ys, xs = np.nonzero(labels == k)
-        comps.append(np.column_stack([xs, ys]).astype(float))
-    return sorted(comps, key=lambda c: -len(c))
-
-
-def extent_along(pixels: np.ndarray, centre: np.ndarray, theta: float, band: float = 2.5) -> float:
-    """Extent (pixels) of ``pixels`` ``(K, 2)`` along direction ``theta`` through ``centre``, counting only pixels
-    within ``band`` pixels of that line (the object's width where the gripper would close)."""
-    u = np.array([np.cos(theta), np.sin(theta)])
-    v = np.array([-np.sin(theta), np.cos(theta)])
-    d = pixels - centre
-    near = np.abs(d @ v) <= band
-    if not near.any():
-        return 0.0
-    along = d[near] @ u
-    return float(along.max() - along.min() + 1.0)
 
 
 def opening_for(extent: float) -> tuple[float, float]:
@@ -115,8 +63,7 @@ class _Baseline(Detector):
     """Shared plumbing: nothing to learn (a baseline is fitted from the start), its parameters saved as the model
     file's metadata, so ``detect --model`` runs a baseline as it runs a trained method."""
 
-    needs_depth = True
-    needs_mask = True  # segments the objects (:func:`object_mask`)
+    needs_mask = True  # segments the objects (:func:`grasplib.segmentation.segment`)
 
     def __init__(self, seed: int = 0):
         super().__init__(seed)
@@ -124,8 +71,8 @@ class _Baseline(Detector):
 
     def skip_reason(self, frame: Frame) -> str | None:
         reason = super().skip_reason(frame)
-        if reason is None and self.needs_mask and not has_object_mask(frame):
-            reason = "no object mask (method needs a background depth frame or object ids)"
+        if reason is None and self.needs_mask:
+            reason = segmentation.skip_reason(frame)
         return reason
 
     def fit(self, frames: list[Frame]) -> _Baseline:
@@ -151,7 +98,7 @@ class RandomCandidate(_Baseline):
     ``seed`` seeds the draws; the generator of a frame is ``default_rng([seed,
     frame.meta["seed"]])`` so that a frame's answer does not depend on how many frames came before it. All
     candidates are returned in a random order (random scores); the first is the one a trial executes. When the
-    sampler finds nothing (no depth), :func:`sample_on_mask` (``n`` rectangles) is used instead.
+    sampler finds nothing (no depth, or no depth edge), :func:`sample_on_mask` (``n`` rectangles) is used instead.
     """
 
     def __init__(self, seed: int = 0, n: int = 20):
@@ -162,10 +109,11 @@ class RandomCandidate(_Baseline):
         return {"seed": self.seed, "n": self.n}
 
     def detect(self, frame: Frame) -> Detections:
-        from .sim.labelling import CandidateConfig, sample_candidates
+        from .candidates import CandidateConfig, sample_candidates
 
         rng = np.random.default_rng([self.seed, int(frame.meta.get("seed", 0))])
-        mask = object_mask(frame)
+        seg = segmentation.segment(frame)
+        mask = seg.mask
         cands = np.zeros((0, 5))
         if frame.depth is not None:
             _, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
@@ -178,7 +126,7 @@ class RandomCandidate(_Baseline):
         scores = rng.random(len(cands))
         order = np.argsort(-scores, kind="stable")
         corners = rect.centre_to_corners(cands[order]) if len(cands) else np.zeros((0, 4, 2))
-        return Detections(corners=corners, scores=scores[order])
+        return Detections(corners=corners, scores=scores[order], meta={"segmentation": seg.source})
 
 
 @register("centroid-axis")
@@ -187,7 +135,8 @@ class CentroidAxis(_Baseline):
     per object, largest object first (score = its pixel count)."""
 
     def detect(self, frame: Frame) -> Detections:
-        comps = components(object_mask(frame))
+        seg = segmentation.segment(frame)
+        comps = components(seg.mask)
         rows, scores = [], []
         for pix in comps:
             c = pix.mean(axis=0)
@@ -198,9 +147,10 @@ class CentroidAxis(_Baseline):
             w, h = opening_for(extent_along(pix, c, theta))
             rows.append([c[0], c[1], theta, w, h])
             scores.append(float(len(pix)))
+        meta = {"segmentation": seg.source}
         if not rows:
-            return Detections.empty()
-        return Detections(corners=rect.centre_to_corners(np.array(rows)), scores=np.array(scores))
+            return Detections(corners=np.zeros((0, 4, 2)), scores=np.zeros(0), meta=meta)
+        return Detections(corners=rect.centre_to_corners(np.array(rows)), scores=np.array(scores), meta=meta)
 
 
 @register("oracle")
@@ -208,7 +158,7 @@ class Oracle(_Baseline):
     """The frame's labelled positives, best grade first (ties keep the label order); score = grade. A frame
     without positives gives no detection."""
 
-    needs_depth = needs_mask = False
+    needs_mask = False
 
     def detect(self, frame: Frame) -> Detections:
         pos = np.asarray(frame.positives, float).reshape(-1, 4, 2)

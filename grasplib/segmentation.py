@@ -1,0 +1,427 @@
+"""Object segmentation of a frame: which pixels belong to objects, and from which evidence.
+
+Every method that needs the objects' pixels (the baselines' centroid and candidates, Zhang 2019's segmentation,
+point-cloud methods) asks :func:`segment`, which returns the mask together with the *source* it came from, so a
+table can say how each frame was segmented. The sources, in the order :func:`segment` tries them:
+
+``"background-depth"``
+    Zhang 2019 §3.1, Eq. 6: a pixel is an object pixel when it is nearer than the empty-scene depth frame
+    (``frame.background.depth``) by more than ``background_depth_m``. The simulated renders have such a frame.
+``"object-ids"``
+    The frame's per-pixel object ids (``frame.object_ids > 0``), when it has them and no background depth.
+``"plane+colour"``
+    Depth and an RGB background image (the real Cornell images of ``01/``): the support surface fitted to the
+    depth (below) with the colour difference to the background image admitting lower object pixels.
+``"plane"``
+    Depth only: the support surface fitted to the depth; object pixels stand more than ``object_height_m`` above
+    it on the camera's side, inside the support's image region.
+``"colour"``
+    An RGB background image only (the real Cornell images of ``10/``, which have no depth): colour background
+    subtraction inside the support region seen in the background image.
+
+The support surface (:func:`support_height`). The depth is converted to the optical-axis kind
+(``frame.depth_as("z")``: the shared Cornell ``d.tiff`` files hold the range) and deprojected through
+:mod:`grasplib.camera`. A plane is found by RANSAC (:func:`fit_plane_ransac`, inlier band
+``ransac_inlier_m``), oriented so that the camera is on its positive side; then, because the deprojected Cornell
+table is not flat to the sensor's noise (it bows by a few centimetres across the image — the release gives no
+intrinsics and its point clouds are not in the optical frame), the height above that plane is corrected by a
+robust least-squares polynomial of degree ``surface_degree`` in the pixel coordinates, refitted on the pixels
+within ``surface_inlier_m`` of it (:func:`fit_surface`). The support's image region is the largest connected
+set of pixels within ``surface_inlier_m`` of the surface, with its holes filled: an object on the table is a hole
+in it, while the wall behind the table, which also stands above the plane, lies outside it. An object that
+touches the region's outer boundary in the image (one overhanging the table's far edge) is therefore missed.
+
+Colour background subtraction (:func:`colour_difference`). Both images are blurred (``colour_blur`` px Gaussian),
+the background is scaled per channel by the ratio of the two images' medians (the release's exposures differ by a
+few per cent), and a pixel's difference is its largest absolute channel difference (0–255). Object pixels differ
+by more than ``colour_threshold``. The support region of an RGB-only frame is the largest connected set of
+background pixels brighter than the background's Otsu threshold (the white table and the board behind it), closed
+and hole-filled, so that people and boxes moving beside the table between the two shots are not objects.
+
+Every mask is cleaned by a 3×3 morphological opening (except object ids) and loses its connected components
+smaller than ``min_pixels``.
+
+Thresholds (:class:`SegmentationConfig`) are physical or noise bounds, chosen from label-free statistics of the
+shared Cornell images and checked by eye on overlays, never against a grasp metric: the surface residual of the
+table pixels has a spread of a few millimetres (``object_height_m`` = 10 mm clears its tail, ``colour_height_m``
+= 4 mm is about one spread, enough to drop shadows, which lie on the table); the background difference of empty
+table pixels stays below about 30 even in folder ``10/``'s uneven lighting, while dark or coloured objects differ
+by well over 60 (``colour_threshold`` = 40). ``background_depth_m`` (6 mm) is the simulated renders' threshold.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .camera import depth_to_points
+from .frame import Frame, FrameError
+
+#: every source a mask can come from, with what it means (tables print these)
+SOURCES = {
+    "background-depth": "depth background subtraction against the empty-scene depth frame (Zhang 2019 Eq. 6)",
+    "object-ids": "the frame's per-pixel object ids",
+    "plane+colour": "height above the support surface fitted to the depth, lower pixels admitted by colour "
+                    "background subtraction",
+    "plane": "height above the support surface fitted to the depth",
+    "colour": "colour background subtraction against the empty-scene RGB image",
+}
+METHODS = ("auto", *SOURCES)
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    """Every threshold of :func:`segment` (metres, pixels, 0–255 colour levels); see the module docstring for
+    how each was chosen."""
+
+    background_depth_m: float = 0.006  # Zhang Eq. 6 threshold on depth background subtraction
+    min_pixels: int = 30  # smallest connected component kept
+    ransac_inlier_m: float = 0.03  # RANSAC plane inlier band (wide: the table bows)
+    ransac_iterations: int = 200
+    ransac_points: int = 5000  # points sampled for RANSAC and the surface fit
+    surface_degree: int = 4  # polynomial correction of the plane, in pixel coordinates
+    surface_inlier_m: float = 0.01  # support pixels: within this of the fitted surface
+    height_smoothing_px: int = 7  # box filter of the height before it is thresholded
+    object_height_m: float = 0.008  # object pixels by depth: this far above the surface (smoothed)
+    max_height_m: float = 0.5  # higher than this above the support is not an object on it
+    support_margin_px: int = 20  # the support's region is shrunk by this (its edges bend away)
+    edge_band_px: float = 20.0  # a component whose median distance to the region's edge is less lies along it
+    colour_threshold: float = 40.0  # largest channel difference to the background image
+    colour_blur: int = 5  # Gaussian blur (odd, pixels) before the colour difference
+    seed: int = 0  # RANSAC's generator: a frame's mask does not depend on the frames before it
+
+
+DEFAULT = SegmentationConfig()
+
+
+@dataclass
+class Segmentation:
+    """The object mask of a frame and how it was found.
+
+    ``mask`` bool ``H×W``; ``source`` one of :data:`SOURCES`; ``detail`` JSON-ready numbers of the fit (the
+    plane's normal and offset, the support's share of the image, the surface residual) or empty.
+    """
+
+    mask: np.ndarray
+    source: str
+    detail: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------------------------- which source
+
+
+def _has_background_depth(frame: Frame) -> bool:
+    return frame.background is not None and frame.background.depth is not None and frame.depth is not None
+
+
+def _has_background_rgb(frame: Frame) -> bool:
+    return frame.background is not None and frame.background.rgb.shape == frame.rgb.shape
+
+
+def available_sources(frame: Frame) -> list[str]:
+    """The sources of :data:`SOURCES` that ``frame`` has the inputs for, in :func:`segment`'s order."""
+    have = {
+        "background-depth": _has_background_depth(frame),
+        "object-ids": frame.object_ids is not None,
+        "plane+colour": frame.depth is not None and _has_background_rgb(frame),
+        "plane": frame.depth is not None,
+        "colour": _has_background_rgb(frame),
+    }
+    return [s for s in SOURCES if have[s]]
+
+
+def source_of(frame: Frame, method: str = "auto") -> str | None:
+    """The source :func:`segment` would use for ``frame`` (``method`` ``"auto"`` or a named source), or None
+    when the frame lacks its inputs."""
+    if method not in METHODS:
+        raise ValueError(f"unknown segmentation method {method!r}; known: {', '.join(METHODS)}")
+    have = available_sources(frame)
+    if method == "auto":
+        return have[0] if have else None
+    return method if method in have else None
+
+
+def skip_reason(frame: Frame, method: str = "auto") -> str | None:
+    """Why ``frame`` cannot be segmented by ``method`` (the evaluation counts skipped frames by this), or None."""
+    if source_of(frame, method) is not None:
+        return None
+    if method == "auto":
+        return "no object mask (needs depth, a background image or object ids)"
+    return f"no object mask by {method!r} (the frame lacks its inputs)"
+
+
+def has_object_mask(frame: Frame) -> bool:
+    """Whether :func:`segment` can find ``frame``'s objects by some source."""
+    return source_of(frame) is not None
+
+
+# ---------------------------------------------------------------------------------------------- the sources
+
+
+def segment(frame: Frame, method: str = "auto", config: SegmentationConfig = DEFAULT) -> Segmentation:
+    """The object mask of ``frame`` and the source it came from (module docstring).
+
+    ``method`` ``"auto"`` takes the first source of :data:`SOURCES` the frame has inputs for; a named source is
+    used as it is. Raises :class:`grasplib.frame.FrameError` naming the frame when it has the inputs of no (or not
+    of that) source, or a depth map with too few valid readings to fit a support.
+    """
+    source = source_of(frame, method)
+    if source is None:
+        raise FrameError(f"frame {frame.name!r}: {skip_reason(frame, method)}")
+    detail: dict = {}
+    if source == "background-depth":
+        bg, d = frame.background.depth, frame.depth
+        with np.errstate(invalid="ignore"):
+            mask = np.isfinite(bg) & np.isfinite(d) & (bg - d > config.background_depth_m)
+        mask = _open(mask)
+    elif source == "object-ids":
+        mask = np.asarray(frame.object_ids) > 0
+    elif source == "colour":
+        region = support_region_from_background(frame.background.rgb)
+        diff = colour_difference(frame.rgb, frame.background.rgb, config.colour_blur)
+        mask = _open(region & (diff > config.colour_threshold))
+        detail = {"support_share": round(float(region.mean()), 4)}
+    else:  # "plane" or "plane+colour"
+        height, region, detail = support_height(frame, config)
+        k = int(config.height_smoothing_px)
+        smooth = cv2.blur(np.nan_to_num(height).astype(np.float32), (k, k)) if k > 1 else np.nan_to_num(height)
+        mask = (smooth > config.object_height_m) & (smooth < config.max_height_m)
+        if source == "plane+colour":
+            mask |= colour_difference(frame.rgb, frame.background.rgb, config.colour_blur) > config.colour_threshold
+        mask = drop_along_edge(_open(region & mask), region, config.edge_band_px)
+    return Segmentation(drop_small(mask, config.min_pixels), source, detail)
+
+
+def object_mask(frame: Frame, threshold: float = DEFAULT.background_depth_m,
+                min_pixels: int = DEFAULT.min_pixels) -> np.ndarray:
+    """Object pixels ``H×W`` bool of ``frame`` by :func:`segment`'s first available source; ``threshold`` is the
+    depth background subtraction's (Zhang 2019 Eq. 6, metres). Raises :class:`grasplib.frame.FrameError` when
+    nothing can segment the frame."""
+    config = SegmentationConfig(background_depth_m=threshold, min_pixels=min_pixels)
+    return segment(frame, config=config).mask
+
+
+def _open(mask: np.ndarray) -> np.ndarray:
+    return cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+
+
+def drop_small(mask: np.ndarray, min_pixels: int) -> np.ndarray:
+    """``mask`` without its 8-connected components of fewer than ``min_pixels`` pixels."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    keep[1:] = stats[1:, cv2.CC_STAT_AREA] >= min_pixels
+    return keep[labels]
+
+
+def drop_along_edge(mask: np.ndarray, region: np.ndarray, band: float) -> np.ndarray:
+    """``mask`` without the components whose median distance (pixels) to the edge of ``region`` is below
+    ``band``: slivers along the support's edge, where the fitted surface leaves the bent table edge."""
+    if band <= 0 or not mask.any():
+        return mask
+    inside = np.pad(region, 1).astype(np.uint8)
+    dist = cv2.distanceTransform(inside, cv2.DIST_L2, 5)[1:-1, 1:-1]
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    keep = np.zeros(n, bool)
+    for k in range(1, n):
+        keep[k] = np.median(dist[labels == k]) >= band
+    return keep[labels]
+
+
+def largest_component(mask: np.ndarray) -> np.ndarray:
+    """The largest 8-connected component of ``mask`` (an empty mask stays empty)."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    if n <= 1:
+        return np.zeros(mask.shape, bool)
+    return labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+
+
+def convex_region(mask: np.ndarray) -> np.ndarray:
+    """The filled convex hull of ``mask``'s pixels (an empty mask stays empty)."""
+    ys, xs = np.nonzero(mask)
+    out = np.zeros(mask.shape, np.uint8)
+    if len(xs):
+        hull = cv2.convexHull(np.column_stack([xs, ys]).astype(np.int32))
+        cv2.fillConvexPoly(out, hull, 1)
+    return out > 0
+
+
+def largest_filled(mask: np.ndarray) -> np.ndarray:
+    """The largest 8-connected component of ``mask`` with its holes filled (an empty mask stays empty)."""
+    big = largest_component(mask)
+    if not big.any():
+        return big
+    # the holes: background pixels not 4-connected to the image border through background
+    outside = np.pad(~big, 1, constant_values=True).astype(np.uint8)
+    cv2.floodFill(outside, None, (0, 0), 2)
+    return big | (outside[1:-1, 1:-1] != 2)
+
+
+# ------------------------------------------------------------------------------------------ support surface
+
+
+def fit_plane_ransac(points: np.ndarray, rng: np.random.Generator, inlier: float,
+                     iterations: int) -> tuple[np.ndarray, float, np.ndarray]:
+    """The plane with the most of ``points`` ``(N, 3)`` (metres) within ``inlier`` of it, by RANSAC, refined by
+    least squares on those inliers.
+
+    Returns ``(normal (3,), offset, inliers (N,) bool)`` with ``normal · p + offset`` the signed distance of
+    ``p``, oriented so that the origin (the camera centre) is on the positive side. Raises ``ValueError`` for
+    fewer than 3 points or when no three of them span a plane.
+    """
+    p = np.asarray(points, float)
+    if len(p) < 3:
+        raise ValueError(f"a plane needs at least 3 points, got {len(p)}")
+    best, best_count = None, -1
+    for _ in range(int(iterations)):
+        a, b, c = p[rng.choice(len(p), 3, replace=False)]
+        n = np.cross(b - a, c - a)
+        norm = np.linalg.norm(n)
+        if norm < 1e-12:
+            continue
+        n /= norm
+        count = int(np.count_nonzero(np.abs(p @ n - n @ a) < inlier))
+        if count > best_count:
+            best, best_count = (n, -float(n @ a)), count
+    if best is None:
+        raise ValueError("no three of the points span a plane (all collinear)")
+    n, off = best
+    inliers = np.abs(p @ n + off) < inlier
+    centre = p[inliers].mean(axis=0)
+    n = np.linalg.svd(p[inliers] - centre, full_matrices=False)[2][-1]  # least-squares normal of the inliers
+    off = -float(n @ centre)
+    if off < 0:
+        n, off = -n, -off
+    return n, off, np.abs(p @ n + off) < inlier
+
+
+def _scaled(u: np.ndarray, v: np.ndarray, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates ``(u = col, v = row)`` scaled to about [-1, 1]."""
+    return ((np.asarray(u, float) - (shape[1] - 1) / 2) / (shape[1] / 2),
+            (np.asarray(v, float) - (shape[0] - 1) / 2) / (shape[0] / 2))
+
+
+def _exponents(degree: int) -> list[tuple[int, int]]:
+    return [(i, j) for i in range(degree + 1) for j in range(degree + 1 - i)]
+
+
+def _poly_design(u: np.ndarray, v: np.ndarray, degree: int, shape: tuple[int, int]) -> np.ndarray:
+    """Monomials ``u^i v^j`` (``i + j <= degree``) of pixel coordinates scaled to [-1, 1], ``(N, terms)``."""
+    su, sv = _scaled(u, v, shape)
+    return np.column_stack([su**i * sv**j for i, j in _exponents(degree)])
+
+
+def _poly_image(coef: np.ndarray, degree: int, shape: tuple[int, int]) -> np.ndarray:
+    """The polynomial of :func:`_poly_design` with coefficients ``coef`` at every pixel, ``H×W``."""
+    su, sv = _scaled(np.arange(shape[1]), np.arange(shape[0]), shape)
+    C = np.zeros((degree + 1, degree + 1))
+    for c, (i, j) in zip(coef, _exponents(degree), strict=True):
+        C[i, j] = c
+    return (sv[:, None] ** np.arange(degree + 1)) @ C.T @ (su[:, None] ** np.arange(degree + 1)).T
+
+
+def fit_surface(u: np.ndarray, v: np.ndarray, h: np.ndarray, shape: tuple[int, int], degree: int,
+                inlier: float, start: float) -> tuple[np.ndarray, np.ndarray]:
+    """Robust least-squares polynomial ``h ≈ f(u, v)`` of ``degree`` over pixels ``(u, v)``: fitted to the points
+    with ``|h| < start``, then refitted twice to those within ``inlier`` of the fit, shrinking the band from
+    ``start`` to ``inlier``. Returns the coefficients and the final inliers."""
+    keep = np.abs(h) < start
+    for band in (start, 0.5 * (start + inlier), inlier, inlier):
+        if np.count_nonzero(keep) < 3 * (degree + 1) ** 2:
+            break
+        coef, *_ = np.linalg.lstsq(_poly_design(u[keep], v[keep], degree, shape), h[keep], rcond=None)
+        keep = np.abs(h - _poly_design(u, v, degree, shape) @ coef) < band
+    else:
+        return coef, keep
+    raise ValueError(f"too few support points ({np.count_nonzero(keep)}) to fit a surface of degree {degree}")
+
+
+def support_height(frame: Frame, config: SegmentationConfig = DEFAULT) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Height of every pixel above the support surface (module docstring), on the camera's side.
+
+    Returns ``height`` float ``H×W`` metres (NaN without depth), ``region`` bool ``H×W`` the support's image
+    region (holes filled), and ``detail`` (``plane_normal``, ``plane_offset_m``, ``support_share``,
+    ``surface_residual_m`` the median absolute residual of the support pixels). Raises
+    :class:`grasplib.frame.FrameError` naming the frame when it has no depth or too few valid depth pixels.
+    """
+    if frame.depth is None:
+        raise FrameError(f"frame {frame.name!r}: no depth, no support surface to fit")
+    z = frame.depth_as("z")
+    pts = depth_to_points(z, frame.K)
+    valid = np.isfinite(z) & (z > 0)
+    rows, cols = np.nonzero(valid)
+    if len(rows) < 3 * (config.surface_degree + 1) ** 2:
+        raise FrameError(f"frame {frame.name!r}: {len(rows)} valid depth pixels, too few to fit a support")
+    rng = np.random.default_rng(config.seed)
+    sample = np.sort(rng.choice(len(rows), min(len(rows), config.ransac_points), replace=False))
+    su, sv = cols[sample], rows[sample]
+    n, off, _ = fit_plane_ransac(pts[sv, su], rng, config.ransac_inlier_m, config.ransac_iterations)
+    coef, _ = fit_surface(su, sv, pts[sv, su] @ n + off, z.shape, config.surface_degree,
+                          config.surface_inlier_m, config.ransac_inlier_m)
+    height = pts @ n + off - _poly_image(coef, config.surface_degree, z.shape)
+    height[~valid] = np.nan
+    with np.errstate(invalid="ignore"):
+        on_support = np.abs(height) < config.surface_inlier_m
+    region = convex_region(largest_component(on_support))
+    if config.support_margin_px > 0:
+        m = 2 * int(config.support_margin_px) + 1
+        region = cv2.erode(region.astype(np.uint8), np.ones((m, m), np.uint8)) > 0
+    detail = {
+        "plane_normal": [round(float(x), 4) for x in n],
+        "plane_offset_m": round(off, 4),
+        "support_share": round(float(region.mean()), 4),
+        "surface_residual_m": round(float(np.median(np.abs(height[on_support]))), 4) if on_support.any() else None,
+    }
+    return height, region, detail
+
+
+# ------------------------------------------------------------------------------------------------- colour
+
+
+def colour_difference(rgb: np.ndarray, background: np.ndarray, blur: int = DEFAULT.colour_blur) -> np.ndarray:
+    """Per-pixel colour difference ``H×W`` float (0–255) of ``rgb`` to the empty-scene ``background`` (both
+    uint8 ``H×W×3``): both blurred by a ``blur``-pixel Gaussian (odd; 1 = none), the background scaled per
+    channel by the ratio of the two images' medians, then the largest absolute channel difference."""
+    if rgb.shape != background.shape:
+        raise ValueError(f"image {rgb.shape} and background {background.shape} differ in shape")
+    if blur > 1:
+        rgb, background = (cv2.GaussianBlur(x, (blur, blur), 0) for x in (rgb, background))
+    a, b = rgb.astype(float), background.astype(float)
+    gain = np.median(a.reshape(-1, 3), axis=0) / np.maximum(np.median(b.reshape(-1, 3), axis=0), 1.0)
+    return np.abs(a - b * gain).max(axis=2)
+
+
+def support_region_from_background(background: np.ndarray) -> np.ndarray:
+    """The support's image region seen in an empty-scene RGB image ``H×W×3`` uint8: the largest connected set of
+    pixels brighter than the image's Otsu threshold, closed by a 15×15 square and hole-filled."""
+    gray = cv2.cvtColor(np.ascontiguousarray(background), cv2.COLOR_RGB2GRAY)
+    _, bright = cv2.threshold(gray, 0, 1, cv2.THRESH_BINARY + cv2.THRESH_OTSU)
+    bright = cv2.morphologyEx(bright, cv2.MORPH_CLOSE, np.ones((15, 15), np.uint8)) > 0
+    return largest_filled(bright)
+
+
+# ------------------------------------------------------------------------------------- shape of a mask
+
+
+def components(mask: np.ndarray) -> list[np.ndarray]:
+    """Connected components of a mask as pixel arrays ``(K, 2)`` of ``(x, y)``, largest first (ties: by label)."""
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8)
+    comps = []
+    for k in range(1, n):
+        ys, xs = np.nonzero(labels == k)
+        comps.append(np.column_stack([xs, ys]).astype(float))
+    return sorted(comps, key=lambda c: -len(c))
+
+
+def extent_along(pixels: np.ndarray, centre: np.ndarray, theta: float, band: float = 2.5) -> float:
+    """Extent (pixels) of ``pixels`` ``(K, 2)`` along direction ``theta`` through ``centre``, counting only pixels
+    within ``band`` pixels of that line (the object's width where the gripper would close)."""
+    u = np.array([np.cos(theta), np.sin(theta)])
+    v = np.array([-np.sin(theta), np.cos(theta)])
+    d = pixels - centre
+    near = np.abs(d @ v) <= band
+    if not near.any():
+        return 0.0
+    along = d[near] @ u
+    return float(along.max() - along.min() + 1.0)
