@@ -1,4 +1,6 @@
-"""The Cornell grasping dataset (Jiang, Moseson, Saxena 2011): reader and writer for its folder layout.
+"""The Cornell grasping dataset (Jiang, Moseson, Saxena 2011): the reader of its folder layout, and the one entry
+point to it — the point-cloud parser (:mod:`~grasplib.datasets.cornell_pcd`) and the writer
+(:mod:`~grasplib.datasets.cornell_write`) live in their own modules and are reachable from here too.
 
 Layout of a root (the official release, and what :func:`write_frame` produces)::
 
@@ -33,106 +35,38 @@ alike.
 from __future__ import annotations
 
 import io
-import os
 import re
-import tempfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
-import scipy.linalg
 import tifffile
 
-from ..camera import DEPTH_KINDS, KINECT_V1, Intrinsics, depth_to_points, points_to_depth
+from ..camera import DEPTH_KINDS
 from ..frame import Frame
+from .cornell_common import (  # noqa: F401 — IMAGE_SHAPE, Skipped: part of this module's interface
+    _ID_RE,
+    IMAGE_SHAPE,
+    CornellFormatError,
+    Skipped,
+    _background_candidates,
+    _folder_name,
+    _nominal_intrinsics,
+    _parse_number,
+    _read_bytes,
+    _relative,
+    _stem,
+    _text_lines,
+)
 
-IMAGE_SHAPE = (480, 640)  # rows, cols of the Cornell release
-PCD_FIELDS = ("x", "y", "z", "rgb", "index")
-# A point cloud whose points already satisfy u = fx X/Z + cx, v = fy Y/Z + cy to this RMS (pixels) is taken
-# to be in the optical camera frame and its depth is its z exactly; otherwise the camera pose is fitted (DLT).
-OPTICAL_FRAME_RMS_PX = 0.75
-# A fitted (DLT) camera that reprojects worse than this (pixels) is rejected; the depth is then the range.
-MAX_FIT_RMS_PX = 2.0
+# The point-cloud parser and the writer live in their own modules; this module is the one entry point to the layout.
+from .cornell_pcd import PointCloudCamera, format_point_cloud, point_cloud_camera, read_point_cloud  # noqa: F401
+from .cornell_write import IndexRow, format_rectangles, write_background, write_frame, write_index  # noqa: F401
+
 # What an untagged d.tiff holds: the range |X| of each point (ggcnn's conversion, as in ../shared/data/cornell).
 DTIFF_DEFAULT_KIND = "range"
-
-Skipped = tuple[str, int, str]  # (file, line, reason)
-
-
-class CornellFormatError(ValueError):
-    """Malformed Cornell-layout input; the message names the file, the line (when there is one) and the
-    problem."""
-
-
-# ---------------------------------------------------------------------------------------------------- helpers
-
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
-_NAN = re.compile(r"[+-]?nan", re.IGNORECASE)
-_ID_RE = re.compile(r"pcd(\d{4})r\.png")
-
-
-def _read_bytes(path: Path) -> bytes:
-    try:
-        return Path(path).read_bytes()
-    except OSError as e:
-        raise CornellFormatError(f"{path}: cannot read ({e.strerror or e})") from None
-
-
-def _text_lines(data: bytes, path: Path) -> list[str]:
-    """ASCII text split on CRLF, LF or CR."""
-    try:
-        text = data.decode("ascii")
-    except UnicodeDecodeError as e:
-        raise CornellFormatError(
-            f"{path}: not ASCII text (byte {e.start} is 0x{data[e.start]:02x})"
-        ) from None
-    return re.split(r"\r\n|\r|\n", text)
-
-
-def _parse_number(token: str) -> float | None:
-    """A decimal number or NaN; ``None`` for anything else (inf, words, ``1_0``)."""
-    if _NUMBER.fullmatch(token):
-        value = float(token)
-        return value if np.isfinite(value) else None  # '1e999' overflows to inf
-    if _NAN.fullmatch(token):
-        return float("nan")
-    return None
-
-
-def _stem(image_id: int) -> str:
-    if not 0 <= int(image_id) <= 9999:
-        raise ValueError(f"a Cornell image id has four digits (0–9999), got {image_id}")
-    return f"pcd{int(image_id):04d}"
-
-
-def _folder_name(image_id: int) -> str:
-    return f"{int(image_id) // 100:02d}"
-
-
-def _relative(path: Path, root: Path) -> str:
-    try:
-        return Path(path).relative_to(root).as_posix()
-    except ValueError:
-        return Path(path).as_posix()
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to a temporary file beside ``path``, then ``os.replace`` it: never a half-written
-    file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-# ------------------------------------------------------------------------------------------------- rectangles
 
 
 def read_rectangles(path: Path | str) -> tuple[np.ndarray, list[Skipped]]:
@@ -188,262 +122,6 @@ def read_rectangles(path: Path | str) -> tuple[np.ndarray, list[Skipped]]:
     return corners[~has_nan], skipped
 
 
-def format_rectangles(corners: np.ndarray) -> str:
-    """Corners ``(N, 4, 2)`` → label-file text, four ``x y`` lines per rectangle, numbers in ``repr``
-    precision so :func:`read_rectangles` reads back the same float64 values bit for bit. Non-finite corners
-    raise ValueError."""
-    c = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
-    if not np.all(np.isfinite(c)):
-        raise ValueError("rectangle corners must be finite to be written (NaN would be skipped on reading)")
-    return "".join(f"{x!r} {y!r}\n" for x, y in c.reshape(-1, 2).tolist())
-
-
-# ------------------------------------------------------------------------------------------------ point cloud
-
-
-def read_point_cloud(path: Path | str, shape: tuple[int, int] = IMAGE_SHAPE) -> tuple[np.ndarray, np.ndarray]:
-    """Read a Cornell point cloud ``pcdNNNN.txt`` (PCD v0.7, ``DATA ascii``).
-
-    The header (``FIELDS x y z rgb index``, ``POINTS n`` …) is optional; without one the columns are taken to
-    be ``x y z rgb index``. Coordinates in the files are **millimetres** (the release's values are several
-    hundred to about two thousand); they are returned in **metres**. The ``index`` column is the linear pixel
-    index of the point in the ``shape`` image: ``row = index // shape[1]``, ``col = index % shape[1]``.
-
-    Returns
-    -------
-    points : (N, 3) float32
-        ``x, y, z`` in metres, in the file's own frame (see :func:`point_cloud_camera`); NaN rows are kept.
-    pixel_index : (N,) int64
-        Linear pixel index of each point, unique, in ``[0, rows·cols)``.
-
-    Raises
-    ------
-    CornellFormatError
-        A binary PCD, missing ``x y z index`` fields, a row with the wrong number of columns or a non-number,
-        a ``POINTS`` count that disagrees with the rows (a truncated file), an index that is not an integer
-        inside the image or that repeats.
-    """
-    path = Path(path)
-    data = _read_bytes(path)
-    try:
-        text = data.decode("ascii")
-    except UnicodeDecodeError as e:
-        raise CornellFormatError(f"{path}: not an ascii PCD file (byte {e.start} is not ASCII)") from None
-    lines = re.split(r"\r\n|\r|\n", text)
-    fields: tuple[str, ...] = PCD_FIELDS
-    declared_points: int | None = None
-    first = len(lines)  # index of the first data line
-    for k, raw in enumerate(lines):
-        line = raw.strip()
-        if not line or line.startswith("#"):
-            continue
-        word, rest = line.split()[0].upper(), line.split()[1:]
-        if _parse_number(line.split()[0]) is not None:  # a headerless file: the data start here
-            first = k
-            break
-        if word == "FIELDS":
-            fields = tuple(f.lower() for f in rest)
-        elif word == "POINTS":
-            if len(rest) != 1 or not rest[0].isdigit():
-                raise CornellFormatError(f"{path} line {k + 1}: bad POINTS line {line!r}")
-            declared_points = int(rest[0])
-        elif word == "DATA":
-            if rest != ["ascii"]:
-                raise CornellFormatError(
-                    f"{path} line {k + 1}: only 'DATA ascii' PCD files are read, got {line!r}"
-                )
-            first = k + 1
-            break
-        elif word not in ("VERSION", "SIZE", "TYPE", "COUNT", "WIDTH", "HEIGHT", "VIEWPOINT"):
-            raise CornellFormatError(f"{path} line {k + 1}: unknown PCD header line {line!r}")
-    missing = [f for f in ("x", "y", "z", "index") if f not in fields]
-    if missing:
-        raise CornellFormatError(f"{path}: the PCD FIELDS {' '.join(fields)!r} lack {', '.join(missing)}")
-    ncols = len(fields)
-    body = [ln for ln in lines[first:] if ln.strip()]
-    tokens = " ".join(body).split()
-    try:
-        values = np.array(tokens, dtype=np.float64)
-        ok = len(tokens) == ncols * len(body) and not np.any(np.isinf(values))
-    except ValueError:
-        ok = False
-    if not ok:  # find the first bad row to name it
-        for k, line in enumerate(lines[first:], start=first + 1):
-            t = line.split()
-            if t and (len(t) != ncols or any(_parse_number(x) is None for x in t)):
-                raise CornellFormatError(
-                    f"{path} line {k}: expected {ncols} numbers '{' '.join(fields)}', "
-                    f"got {line.strip()[:80]!r}"
-                )
-        raise CornellFormatError(f"{path}: point data is not a table of {ncols} numbers per row")
-    table = values.reshape(-1, ncols)
-    if declared_points is not None and declared_points != len(table):
-        raise CornellFormatError(
-            f"{path}: the header says POINTS {declared_points} but the file holds {len(table)} rows "
-            "(truncated?)"
-        )
-    index = table[:, fields.index("index")]
-    n_pixels = int(shape[0]) * int(shape[1])
-    bad = ~np.isfinite(index) | (index != np.round(index)) | (index < 0) | (index >= n_pixels)
-    if np.any(bad):
-        k = int(np.flatnonzero(bad)[0])
-        line_no = [j + 1 for j in range(first, len(lines)) if lines[j].strip()][k]
-        raise CornellFormatError(
-            f"{path} line {line_no}: pixel index {index[k]!r} is not an integer in [0, {n_pixels}) "
-            f"for an image of {shape[0]}×{shape[1]}"
-        )
-    pixel_index = index.astype(np.int64)
-    uniq, counts = np.unique(pixel_index, return_counts=True)
-    if np.any(counts > 1):
-        raise CornellFormatError(f"{path}: pixel index {int(uniq[counts > 1][0])} appears more than once")
-    xyz = table[:, [fields.index("x"), fields.index("y"), fields.index("z")]]
-    return (xyz / 1000.0).astype(np.float32), pixel_index
-
-
-@dataclass(frozen=True)
-class PointCloudCamera:
-    """What :func:`point_cloud_camera` recovered: the intrinsics, the pose of the file frame in the camera,
-    and the fit.
-
-    ``rotation`` (3×3) and ``translation`` (3,) metres map a file point ``X`` to the optical camera frame ``R
-    X + t``; ``frame`` is ``"optical"`` (identity, the file already satisfies the pinhole model) or
-    ``"fitted"`` (direct linear transform) or ``"range"`` (no camera fits: depth = ``|X|``); ``rms_px`` the
-    reprojection RMS error in pixels; ``points`` how many points were used.
-    """
-
-    K: Intrinsics
-    rotation: np.ndarray
-    translation: np.ndarray
-    frame: str
-    rms_px: float
-    points: int
-
-
-def _fit_pinhole(xyz: np.ndarray, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, float]:
-    """Least squares ``u = fx X/Z + cx``, ``v = fy Y/Z + cy`` → ``(fx, fy, cx, cy)`` and the RMS residual
-    (px)."""
-    a, b = xyz[:, 0] / xyz[:, 2], xyz[:, 1] / xyz[:, 2]
-    (fx, cx), *_ = np.linalg.lstsq(np.column_stack([a, np.ones_like(a)]), u, rcond=None)
-    (fy, cy), *_ = np.linalg.lstsq(np.column_stack([b, np.ones_like(b)]), v, rcond=None)
-    res = np.concatenate([fx * a + cx - u, fy * b + cy - v])
-    return np.array([fx, fy, cx, cy]), float(np.sqrt(np.mean(res**2)))
-
-
-def _fit_dlt(
-    xyz: np.ndarray, u: np.ndarray, v: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """Direct linear transform (Hartley & Zisserman §7.1, normalised) → ``K`` (3×3), ``R`` (3×3), ``t`` (3,),
-    or ``None`` when the points do not determine the projection (e.g. all on one plane: the two smallest
-    singular values of the DLT system are then alike)."""
-    mean, scale = xyz.mean(0), np.sqrt(3) / np.mean(np.linalg.norm(xyz - xyz.mean(0), axis=1))
-    T3 = np.diag([scale, scale, scale, 1.0])
-    T3[:3, 3] = -scale * mean
-    uv = np.column_stack([u, v])
-    m2, s2 = uv.mean(0), np.sqrt(2) / np.mean(np.linalg.norm(uv - uv.mean(0), axis=1))
-    T2 = np.array([[s2, 0, -s2 * m2[0]], [0, s2, -s2 * m2[1]], [0, 0, 1.0]])
-    X = np.column_stack([xyz, np.ones(len(xyz))]) @ T3.T
-    x = np.column_stack([uv, np.ones(len(uv))]) @ T2.T
-    zeros = np.zeros_like(X)
-    A = np.vstack([np.hstack([X, zeros, -x[:, :1] * X]), np.hstack([zeros, X, -x[:, 1:2] * X])])
-    _, sv, vt = np.linalg.svd(A, full_matrices=False)
-    if sv[-2] < 10 * sv[-1] + 1e-9 * sv[0]:
-        return None
-    P = vt[-1].reshape(3, 4)
-    P = np.linalg.inv(T2) @ P @ T3
-    if np.linalg.det(P[:, :3]) < 0:
-        P = -P
-    K, R = scipy.linalg.rq(P[:, :3])
-    signs = np.diag(np.sign(np.diag(K)))
-    K, R = K @ signs, signs @ R
-    t = np.linalg.solve(K, P[:, 3])
-    return K / K[2, 2], R, t
-
-
-def point_cloud_camera(
-    points: np.ndarray, pixel_index: np.ndarray, shape: tuple[int, int] = IMAGE_SHAPE, max_points: int = 20000
-) -> tuple[np.ndarray, PointCloudCamera]:
-    """Depth map (optical-axis distance) and intrinsics from a point cloud whose points know their pixel.
-
-    If the points already satisfy the pinhole model in their own frame (``u = fx·X/Z + cx``, ``v = fy·Y/Z +
-    cy`` by least squares, RMS ≤ ``OPTICAL_FRAME_RMS_PX``) — as the clouds :func:`write_frame` writes do — the
-    depth is their ``z`` exactly (:func:`grasplib.camera.points_to_depth`). Otherwise (the released Cornell
-    clouds are not in the optical frame) the projection ``P = K [R | t]`` is fitted by the normalised DLT on
-    up to ``max_points`` evenly spaced points and the depth is the optical ``z`` of ``R X + t``. If the points
-    do not determine a projection (all on one plane) or the fit leaves more than ``MAX_FIT_RMS_PX`` of RMS
-    error, the depth is the range ``|X|`` (ggcnn's conversion, as in the shared ``d.tiff``) and ``K`` the
-    nominal Kinect v1 intrinsics scaled to ``shape``, flagged ``frame = "range"``. Points with a non-finite
-    coordinate are ignored.
-
-    Returns
-    -------
-    depth : (rows, cols) float32
-        Metres along the optical axis (the range for ``frame == "range"``); NaN at pixels without a point.
-    camera : PointCloudCamera
-        Intrinsics (skew dropped), pose, which model was used and its reprojection RMS in pixels.
-    """
-    pts = np.asarray(points, dtype=np.float64)
-    idx = np.asarray(pixel_index, dtype=np.int64)
-    ok = np.all(np.isfinite(pts), axis=1)
-    pts, idx = pts[ok], idx[ok]
-    if len(pts) < 6:
-        raise CornellFormatError(
-            f"a point cloud needs at least 6 finite points to fit a camera, got {len(pts)}"
-        )
-    u, v = (idx % shape[1]).astype(float), (idx // shape[1]).astype(float)
-    step = max(1, len(pts) // max_points)
-    sub = slice(None, None, step)
-    rows, cols = int(shape[0]), int(shape[1])
-    if np.all(pts[:, 2] > 0):
-        params, rms = _fit_pinhole(pts[sub], u[sub], v[sub])
-        if rms <= OPTICAL_FRAME_RMS_PX:
-            K = Intrinsics(*(float(p) for p in params), width=cols, height=rows)
-            depth = points_to_depth(np.asarray(points)[ok], idx, shape)
-            return depth, PointCloudCamera(K, np.eye(3), np.zeros(3), "optical", rms, int(len(pts[sub])))
-    fit = _fit_dlt(pts[sub], u[sub], v[sub])
-    rms = float("inf")
-    if fit is not None:
-        Km, R, t = fit
-        cam = pts @ R.T + t
-        proj = cam[sub] @ Km.T
-        with np.errstate(divide="ignore", invalid="ignore"):
-            res = np.concatenate([proj[:, 0] / proj[:, 2] - u[sub], proj[:, 1] / proj[:, 2] - v[sub]])
-        rms = float(np.sqrt(np.mean(res**2))) if np.all(cam[:, 2] > 0) else float("inf")
-    if not rms <= MAX_FIT_RMS_PX:
-        depth = points_to_depth(np.linalg.norm(pts, axis=1, keepdims=True) * [0, 0, 1], idx, shape)
-        K = _nominal_intrinsics((rows, cols))
-        return depth, PointCloudCamera(K, np.eye(3), np.zeros(3), "range", rms, int(len(pts[sub])))
-    K = Intrinsics(
-        float(Km[0, 0]), float(Km[1, 1]), float(Km[0, 2]), float(Km[1, 2]), width=cols, height=rows
-    )
-    depth = points_to_depth(cam, idx, shape)
-    return depth, PointCloudCamera(K, R, t, "fitted", rms, int(len(pts[sub])))
-
-
-def format_point_cloud(depth: np.ndarray, K: Intrinsics) -> str:
-    """Depth ``H×W`` float32 metres → PCD v0.7 ascii text in the optical camera frame, millimetres.
-
-    One row ``x y z rgb index`` per pixel with a finite, positive depth (others are omitted, so they read back
-    as NaN); ``rgb`` is 0 as in the release; numbers in ``repr`` precision, so the depth read back through
-    :func:`read_point_cloud` and :func:`point_cloud_camera` equals ``depth`` bit for bit.
-    """
-    depth = np.asarray(depth, dtype=np.float32)
-    valid = np.isfinite(depth) & (depth > 0)
-    idx = np.flatnonzero(valid.ravel())
-    pts = depth_to_points(depth.astype(np.float64), K).reshape(-1, 3)[idx] * 1000.0
-    n = len(idx)
-    header = (
-        "# .PCD v.7 - Point Cloud Data file format\nFIELDS x y z rgb index\nSIZE 4 4 4 4 4\nTYPE F F F F U\n"
-        f"COUNT 1 1 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA ascii\n"
-    )
-    rows = "".join(
-        f"{x!r} {y!r} {z!r} 0 {i}\n" for (x, y, z), i in zip(pts.tolist(), idx.tolist(), strict=True)
-    )
-    return header + rows
-
-
-# ------------------------------------------------------------------------------------------- images and depth
-
-
 def _read_png(path: Path) -> np.ndarray:
     """An 8-bit PNG → uint8 ``H×W×3`` RGB; a missing, truncated or undecodable file raises
     CornellFormatError."""
@@ -456,13 +134,6 @@ def _read_png(path: Path) -> np.ndarray:
     if img is None:
         raise CornellFormatError(f"{path}: corrupt PNG (OpenCV cannot decode it)")
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-
-
-def _encode_png(rgb: np.ndarray) -> bytes:
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR))
-    if not ok:
-        raise ValueError(f"OpenCV could not encode an image of shape {rgb.shape} as PNG")
-    return buf.tobytes()
 
 
 def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> tuple[np.ndarray, str]:
@@ -499,15 +170,6 @@ def read_depth_tiff(path: Path | str, shape: tuple[int, int] | None = None) -> t
     depth = depth.astype(np.float32)
     depth[~(np.isfinite(depth) & (depth > 0))] = np.nan
     return depth, kind
-
-
-def _encode_tiff(depth: np.ndarray, kind: str) -> bytes:
-    buf = io.BytesIO()
-    tifffile.imwrite(buf, np.asarray(depth, dtype=np.float32), metadata={"depth": kind})
-    return buf.getvalue()
-
-
-# ------------------------------------------------------------------------------------------------------ index
 
 
 @dataclass(frozen=True)
@@ -573,68 +235,6 @@ def read_index(root: Path | str) -> dict[int, IndexEntry]:
     return entries
 
 
-@dataclass(frozen=True)
-class IndexRow:
-    """One image's line for :func:`write_index`."""
-
-    image_id: int
-    object_id: int | str
-    object_name: str
-    background: str | None = None
-
-
-def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
-    """Write ``ROOT/z.txt`` and (when some row has a background) ``ROOT/backgroundMapping.txt``, atomically.
-
-    ``rows`` are :class:`IndexRow` or tuples ``(image_id, object_id, object_name[, background])``, one per
-    image (the release repeats a line per rectangle; :func:`read_index` reads either). ``object_id`` is an int
-    (the release) or a str token (read back as a str unless it is all digits). Names and ids must be non-empty
-    printable ASCII without whitespace; ``background`` is a name like ``"pcdb_0002"`` whose image
-    :func:`write_background` writes. Lines are sorted by image id.
-    """
-    root = Path(root)
-    rows = sorted((r if isinstance(r, IndexRow) else IndexRow(*r) for r in rows), key=lambda r: r.image_id)
-    ids = [r.image_id for r in rows]
-    if len(set(ids)) != len(ids):
-        raise ValueError("write_index: an image id appears in more than one row")
-    z_lines, bm_lines = [], []
-    for r in rows:
-        for name in (str(r.object_id), r.object_name, r.background):
-            if name is not None and not re.fullmatch(r"[!-~]+", name):
-                raise ValueError(
-                    f"write_index: ids and names must be non-empty printable ASCII without whitespace, "
-                    f"got {name!r} (image {r.image_id})"
-                )
-        stem = _stem(r.image_id)
-        tail = f" {r.background}" if r.background is not None else ""
-        z_lines.append(f"{stem[3:]} {r.object_id} {r.object_name}{tail}\n")
-        if r.background is not None:
-            bm_lines.append(f"{stem}r.png {r.background}r.png\n")
-    _atomic_write(root / "z.txt", "".join(z_lines).encode("ascii"))
-    if bm_lines:
-        _atomic_write(root / "backgroundMapping.txt", "".join(bm_lines).encode("ascii"))
-
-
-def _background_candidates(root: Path, name: str) -> list[Path]:
-    compact = name.replace("_", "")
-    return [
-        root / "backgrounds" / f"{compact}r.png",
-        root / "backgrounds" / f"{name}r.png",
-        root / f"{compact}r.png",
-        root / f"{name}r.png",
-    ]
-
-
-def write_background(root: Path | str, name: str, rgb: np.ndarray) -> Path:
-    """Write the empty-scene image ``name`` (e.g. ``"pcdb_0002"``) as ``ROOT/backgrounds/pcdb0002r.png``."""
-    path = _background_candidates(Path(root), name)[0]
-    _atomic_write(path, _encode_png(rgb))
-    return path
-
-
-# ----------------------------------------------------------------------------------------------------- frames
-
-
 def scan(root: Path | str) -> list[int]:
     """Sorted image ids of a Cornell-layout root: ``ROOT/NN/pcdNNNNr.png`` (folder ``NN`` = id // 100) or a
     flat ``ROOT/pcdNNNNr.png``. An image in the wrong ``NN`` folder or present twice raises
@@ -664,15 +264,6 @@ def _image_folder(root: Path, image_id: int) -> Path:
         if (folder / f"{stem}r.png").exists():
             return folder
     raise CornellFormatError(f"{root / _folder_name(image_id) / (stem + 'r.png')}: missing RGB image")
-
-
-def _nominal_intrinsics(shape: tuple[int, int]) -> Intrinsics:
-    """Kinect v1 nominal intrinsics, scaled to an image of another size."""
-    rows, cols = shape
-    if (rows, cols) == (KINECT_V1.height, KINECT_V1.width):
-        return KINECT_V1
-    sx, sy = cols / KINECT_V1.width, rows / KINECT_V1.height
-    return Intrinsics(KINECT_V1.fx * sx, KINECT_V1.fy * sy, (cols - 1) / 2, (rows - 1) / 2, cols, rows)
 
 
 def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | None = None) -> Frame:
@@ -779,47 +370,3 @@ def iter_frames(root: Path | str) -> Iterator[Frame]:
     index = read_index(root)
     for image_id in scan(root):
         yield read_frame(root, image_id, index=index)
-
-
-def write_frame(root: Path | str, frame: Frame, image_id: int, point_cloud: bool = True) -> dict[str, Path]:
-    """Write ``frame`` into the Cornell layout under ``root``; :func:`read_frame` reads it back exactly.
-
-    Writes ``ROOT/NN/pcdNNNNr.png`` (lossless), ``cpos.txt`` / ``cneg.txt`` (``repr`` precision: read back bit
-    for bit; empty files when there are no rectangles), and when ``frame.depth`` is not None ``pcdNNNNd.tiff``
-    (float32 metres as they are, tagged with ``frame.depth_kind`` in tifffile's metadata) plus, if
-    ``point_cloud``, ``pcdNNNN.txt`` (PCD v0.7 ascii, millimetres, optical camera frame of ``frame.K``, pixels
-    with NaN or non-positive depth omitted). A depth or point-cloud file
-    left from an earlier write of the same id that this frame does not have is removed. If
-    ``frame.background`` is set it is written with :func:`write_background` under ``frame.meta["background"]``
-    (default ``pcdb_NNNN``); the link from image to background and the object id / name are the index's job:
-    call :func:`write_index` once for the root. Every file is written atomically (temporary name in the same
-    folder, then ``os.replace``).
-
-    Returns the written paths by role (``rgb``, ``positives``, ``negatives``, ``depth``, ``point_cloud``,
-    ``background``).
-    """
-    root = Path(root)
-    stem = root / _folder_name(image_id) / _stem(image_id)
-    out = {
-        "rgb": Path(f"{stem}r.png"),
-        "positives": Path(f"{stem}cpos.txt"),
-        "negatives": Path(f"{stem}cneg.txt"),
-    }
-    _atomic_write(out["rgb"], _encode_png(frame.rgb))
-    _atomic_write(out["positives"], format_rectangles(frame.positives).encode("ascii"))
-    _atomic_write(out["negatives"], format_rectangles(frame.negatives).encode("ascii"))
-    depth_path, pcd_path = Path(f"{stem}d.tiff"), Path(f"{stem}.txt")
-    if frame.depth is not None:
-        _atomic_write(depth_path, _encode_tiff(frame.depth, frame.depth_kind))
-        out["depth"] = depth_path
-    else:
-        depth_path.unlink(missing_ok=True)
-    if frame.depth is not None and point_cloud:
-        _atomic_write(pcd_path, format_point_cloud(frame.depth_as("z"), frame.K).encode("ascii"))
-        out["point_cloud"] = pcd_path
-    else:
-        pcd_path.unlink(missing_ok=True)
-    if frame.background is not None:
-        name = frame.meta.get("background") or f"pcdb_{int(image_id):04d}"
-        out["background"] = write_background(root, name, frame.background.rgb)
-    return out
