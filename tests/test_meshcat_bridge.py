@@ -152,6 +152,8 @@ def test_live_server_listens_on_loopback_only_and_is_shut_down():
             world.close()
         cmds = _commands(vis.static_html())
         assert any(c["type"] == "set_object" and c["path"].startswith(drawn[world.table]) for c in cmds)
+        # the server hands a browser that connects later the framed camera too
+        assert _camera_eye(cmds) is not None
     finally:
         mb.close(vis)
     assert vis.window.server_proc.poll() is not None
@@ -167,3 +169,80 @@ def test_unsupported_input_is_refused_with_a_message():
         finally:
             world.close()
     assert p.GEOM_BOX == 3  # the geometry ids the bridge dispatches on
+
+
+def _camera_eye(cmds: list[dict]) -> np.ndarray | None:
+    """The eye (world) of the last camera position a command list sets, checking its rig is at the origin."""
+    rig = [c for c in cmds if c["type"] == "set_transform" and c["path"] == "/Cameras/default"]
+    pos = [c for c in cmds if c["type"] == "set_property" and c["path"] == "/Cameras/default/rotated/<object>"
+           and c["property"] == "position"]
+    if not pos:
+        return None
+    assert rig and np.allclose(np.array(rig[-1]["matrix"]).reshape(4, 4), np.eye(4))
+    x, y, z = pos[-1]["value"]  # the rig's "rotated" frame is y-up: world (x, y, z) is (x, z, -y) there
+    return np.array([x, -z, y])
+
+
+def _table_and_panda():
+    world = create_world()
+    robot = load_panda(world.client)
+    box = world.client.createMultiBody(0.1, world.client.createCollisionShape(p.GEOM_BOX, halfExtents=[0.02] * 3),
+                                       world.client.createVisualShape(p.GEOM_BOX, halfExtents=[0.02] * 3),
+                                       basePosition=[0.05, 0.0, 0.02])
+    return world, robot, box
+
+
+def test_exported_replay_opens_framed_on_the_table_and_the_robot(tmp_path):
+    world, robot, box = _table_and_panda()
+    try:
+        c = world.client
+        vis = mb.offline_visualizer()
+        mb.show(vis, c, detail="collision")
+        eye = _camera_eye(_commands(mb.export_html(vis, tmp_path / "scene.html").read_text()))
+        lo, hi = mb.scene_bounds(c)
+        # the floor plane (10 m) is left out: the box is the table, the Panda at its edge and the cube
+        table_lo, table_hi = (np.array(v) for v in c.getAABB(world.table))
+        hand_lo, hand_hi = (np.array(v) for v in c.getAABB(robot.body, c.getNumJoints(robot.body) - 1))
+        assert np.all(lo <= np.minimum(table_lo, hand_lo)) and np.all(hi >= np.maximum(table_hi, hand_hi))
+        assert lo[2] == pytest.approx(table_lo[2]) and hi[2] > 0.5  # down to the table's underside, not the floor
+    finally:
+        world.close()
+    # in front of the robot (+x), above the table, nearer than meshcat's default eye (3, 0, 1), and far enough
+    # that every corner of that box is in the 75° view looking at the table's centre (the origin), 4:3 pane
+    assert eye[0] > 0 and eye[2] > 0.3 and 0.5 < np.linalg.norm(eye) < 0.9 * np.linalg.norm([3.0, 0.0, 1.0])
+    forward = -eye / np.linalg.norm(eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    t = np.tan(np.radians(75.0) / 2)
+    for corner in ([x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])):
+        rel = np.array(corner) - eye
+        depth = rel @ forward
+        assert depth > 0
+        assert abs(rel @ up) <= t * depth and abs(rel @ right) <= t * 4 / 3 * depth, corner
+    # and not needlessly far: some corner comes near the edge of the view
+    margins = [min(t * (c_ - eye) @ forward - abs((c_ - eye) @ up),
+                   t * 4 / 3 * (c_ - eye) @ forward - abs((c_ - eye) @ right)) / ((c_ - eye) @ forward)
+               for c_ in (np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2]))]
+    assert min(margins) < 0.15
+
+
+def test_camera_commands_do_not_pile_up_and_can_be_left_out():
+    world, _, box = _table_and_panda()
+    try:
+        vis = mb.offline_visualizer()
+        mb.show(vis, world.client)
+        mb.show(vis, world.client)
+        cmds = _commands(vis.static_html())
+        assert sum(c["path"] == "/Cameras/default/rotated/<object>" for c in cmds) == 1
+        mb.set_camera(vis, [0.4, 0.3, 0.5])
+        assert np.allclose(_camera_eye(_commands(vis.static_html())), [0.4, 0.3, 0.5])
+        plain = mb.offline_visualizer()
+        mb.show(plain, world.client, [box], frame=False)
+        assert _camera_eye(_commands(plain.static_html())) is None
+        with pytest.raises(ValueError, match="origin"):
+            mb.set_camera(vis, [0.0, 0.0, 0.0])
+        with pytest.raises(ValueError, match="no body"):
+            mb.scene_bounds(world.client, [world.floor])
+    finally:
+        world.close()

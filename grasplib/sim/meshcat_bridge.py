@@ -15,6 +15,9 @@ a few hundred kB for the Panda instead of 9 MB, which keeps exported HTML files 
   embedded), playable offline.
 * :func:`camera_frustum`, :func:`grasp_marker` and :func:`rectangle_marker` draw the camera, the chosen gripper
   pose and the grasping rectangle.
+* :func:`frame_scene` points the viewer's camera at the table's centre from as near as keeps the drawn bodies (the
+  table, the robot and the objects) in view, :func:`set_camera` from any eye; :func:`show` frames the scene it
+  draws, so a live viewer and an exported replay both open on it instead of meshcat's default view from 3 m.
 
 A live viewer is ``meshcat.Visualizer()`` (its server listens on 127.0.0.1); :func:`offline_visualizer` gives a
 visualizer with no server at all (an in-process window keeping the scene tree exactly as the server does), for
@@ -26,12 +29,14 @@ from __future__ import annotations
 import atexit
 import ctypes
 import functools
+import math
 import os
 import re
 import signal
 import subprocess
 import sys
 import uuid
+from dataclasses import dataclass
 from pathlib import Path
 
 import meshcat
@@ -85,7 +90,11 @@ class OfflineWindow:
             node = find_node(self.tree, path)
             node.object, node.properties = packed, []
         elif kind == "set_property":
-            find_node(self.tree, path).properties.append(packed)
+            # the viewer applies a node's properties in order, so only the last value of each one counts: keep
+            # that one (the server keeps them all), and re-framing the camera does not pile up commands
+            node = find_node(self.tree, path)
+            node.properties = [q for q in node.properties if umsgpack.unpackb(q)["property"] != data["property"]]
+            node.properties.append(packed)
         elif kind == "set_animation":
             find_node(self.tree, path).animation = packed
         elif kind == "delete":
@@ -304,8 +313,9 @@ def _bodies(client, bodies) -> list[int]:
 
 
 def show(vis: meshcat.Visualizer, client, bodies: list[int] | None = None, detail: str = "visual",
-         prefix: str = "pybullet") -> dict:
-    """Draw ``bodies`` (default: all) of ``client`` under ``vis[prefix]`` at their current poses.
+         prefix: str = "pybullet", frame: bool = True) -> dict:
+    """Draw ``bodies`` (default: all) of ``client`` under ``vis[prefix]`` at their current poses, and (``frame``)
+    point the viewer's camera at them with :func:`frame_scene`.
 
     The path is cleared first, so re-running a cell redraws instead of piling up. Returns the drawn paths
     ``{body id: path}``.
@@ -324,6 +334,8 @@ def show(vis: meshcat.Visualizer, client, bodies: list[int] | None = None, detai
             node.set_transform(T)
         drawn[b] = f"/meshcat/{prefix}/{key}"
     update(vis, client, list(drawn), prefix)
+    if frame and drawn:
+        frame_scene(vis, client, list(drawn))
     return drawn
 
 
@@ -340,6 +352,90 @@ def update(vis, client, bodies: list[int] | None = None, prefix: str = "pybullet
         for link in links:
             world_T_com, _ = _com_frame(client, b, link)
             root[key][_link_key(link)].set_transform(world_T_com)
+
+
+# -- the viewer's camera ------------------------------------------------------------------------------------------
+
+CAMERA_PATH = "/Cameras/default"  # meshcat's camera rig, kept at the world origin
+CAMERA_OBJECT = CAMERA_PATH + "/rotated/<object>"  # the camera itself, in the rig's y-up ("rotated") frame
+
+
+@dataclass(frozen=True)
+class CameraFraming:
+    """How :func:`frame_scene` places the viewer's camera: along ``direction`` from the world origin (world axes,
+    towards the eye; the default looks from in front of the robot, to its left and above), at the nearest
+    distance from which every corner of the scene's bounding box lies inside ``margin`` of the view. The view is
+    meshcat's camera: a ``fov`` (degrees, vertical) perspective camera on a pane at least ``aspect`` wide for
+    its height. Bodies larger than ``ignore_larger_than`` (m) along an axis — the 10 m floor plane — do not count
+    as the scene."""
+
+    direction: tuple[float, float, float] = (1.0, 0.8, 0.75)
+    margin: float = 0.92
+    fov: float = 75.0
+    aspect: float = 4 / 3
+    ignore_larger_than: float = 5.0
+
+
+def set_camera(vis: meshcat.Visualizer, eye) -> None:
+    """Put the viewer's camera at ``eye`` (3,), world metres, looking at the world origin — the table's centre
+    in :mod:`grasplib.sim.world`.
+
+    meshcat's orbit controls turn the camera about the origin of ``/Cameras/default`` while three.js points it at
+    the world origin, so the two agree only with that rig at the origin: it is put there, and the camera at
+    ``eye`` in the rig's y-up frame (world ``(x, y, z)`` is ``(x, z, -y)`` there). Both are ordinary drawing
+    commands, so a live viewer, a browser connecting later and an exported HTML replay all open on this view; the
+    mouse turns and zooms it from there as usual.
+    """
+    eye = np.asarray(eye, float).reshape(3)
+    if not np.linalg.norm(eye) > 0:
+        raise ValueError(f"the camera's eye {eye.tolist()} is the point it looks at, the world origin")
+    vis[CAMERA_PATH].set_transform(np.eye(4))
+    vis[CAMERA_OBJECT].set_property("position", [float(eye[0]), float(eye[2]), float(-eye[1])])
+
+
+def scene_bounds(client, bodies: list[int] | None = None,
+                 ignore_larger_than: float = CameraFraming.ignore_larger_than) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` (3,) world metres: the box around PyBullet's AABBs of every link of ``bodies`` (default: all),
+    leaving out bodies larger than ``ignore_larger_than`` m along an axis (a ground plane)."""
+    los, his = [], []
+    for b in _bodies(client, bodies):
+        boxes = [np.array(client.getAABB(b, link)) for link in range(-1, client.getNumJoints(b))]
+        lo, hi = np.min([x[0] for x in boxes], axis=0), np.max([x[1] for x in boxes], axis=0)
+        if np.all(hi - lo <= ignore_larger_than):
+            los.append(lo)
+            his.append(hi)
+    if not los:
+        raise ValueError(f"no body of at most {ignore_larger_than} m to frame among {_bodies(client, bodies)}")
+    return np.min(los, axis=0), np.max(his, axis=0)
+
+
+def view_basis(direction) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(u, right, up)`` unit (3,): ``u`` from the origin towards an eye along ``direction``, and the image's
+    right and up axes of a camera there looking at the origin with world ``+z`` up."""
+    u = np.asarray(direction, float)
+    u = u / np.linalg.norm(u)
+    right = np.cross(-u, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-9:
+        raise ValueError(f"the view direction {np.asarray(direction).tolist()} is vertical: no image up axis")
+    right /= np.linalg.norm(right)
+    return u, right, np.cross(right, -u)
+
+
+def frame_scene(vis: meshcat.Visualizer, client, bodies: list[int] | None = None,
+                framing: CameraFraming = CameraFraming()) -> np.ndarray:
+    """Point the viewer's camera at the world origin (the table's centre) from ``framing.direction``, as near as
+    keeps the box of :func:`scene_bounds` — the table, the robot at its edge, the objects — inside the view.
+    Returns the eye (3,), world metres."""
+    lo, hi = scene_bounds(client, bodies, framing.ignore_larger_than)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    u, right, up = view_basis(framing.direction)
+    t = math.tan(math.radians(framing.fov) / 2) * framing.margin
+    # a corner p is in view from d·u when its offsets across the view fit in the cone at its depth d − p·u
+    across = np.maximum(np.abs(corners @ up) / t, np.abs(corners @ right) / (t * framing.aspect))
+    distance = float(np.max(corners @ u + across))
+    eye = max(distance, 0.1) * u
+    set_camera(vis, eye)
+    return eye
 
 
 # -- recording ----------------------------------------------------------------------------------------------------
