@@ -1,4 +1,4 @@
-"""Time to physics-label the novel-object trials' fresh drops on one core (issue #5, ``grasplib.sim.drop_labels``).
+"""Time to physics-label the novel-object trials' fresh drops on one core (``grasplib.sim.drop_labelling``).
 
 Run: ``taskset -c 0 .venv/bin/python bench/bench_drop_labels.py [--every K]``. Labels every K-th of the 87 drops
 (default 9: 10 drops over the categories) exactly as ``python -m grasplib experiments`` does, without writing
@@ -15,20 +15,20 @@ import time
 
 import numpy as np
 
+from grasplib.sim import drop_labelling, trial_sets
 from grasplib.sim import drop_labels as D
-from grasplib.sim import trials as T
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--every", type=int, default=9, help="label every K-th drop (default 9)")
     args = parser.parse_args()
-    drops = D.drops(T.novel_object_specs(10, 0))
+    drops = D.drops(trial_sets.novel_object_specs(10, 0))
     seconds, trials = [], []
     for q in drops[:: max(1, args.every)]:
         t0 = time.perf_counter()
-        with T.native_stdout_to_stderr():
-            record = D.label(q)
+        with trials.native_stdout_to_stderr():
+            record = drop_labelling.label(q)
         seconds.append(time.perf_counter() - t0)
         trials.append(record["trials"])
     s = np.array(seconds)

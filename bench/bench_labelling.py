@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 
+from grasplib import candidates
 from grasplib.sim import dataset as ds
 from grasplib.sim import labelling as lab
 from grasplib.sim import objects as objs
@@ -33,7 +34,7 @@ def main() -> None:
         ids = ds.scene_objects(plan, "single", index, catalogue)
         spec = sc.sample_scene("bench", "single", 1000 + index, ids, catalogue)
         frame, world, bodies = sc.render_frame(spec, catalogue)
-        cands = lab.sample_candidates(frame.meta["ideal_depth"], frame.object_ids, frame.K,
+        cands = candidates.sample_candidates(frame.meta["ideal_depth"], frame.object_ids, frame.K,
                                       np.random.default_rng(index))
         labeller = lab.Labeller(world, bodies, frame.meta["camera"], frame.meta["ideal_depth"])
         t0, c0 = time.perf_counter(), time.process_time()

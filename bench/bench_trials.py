@@ -20,15 +20,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from grasplib.sim import trials as T
+from grasplib.sim import primitives as P
+from grasplib.sim import trial_sets, trials
+from grasplib.sim.trial_config import Setup
 from grasplib.sim.world import WorldConfig
 
 
-def measure(setup: T.Setup, specs: list, method: str) -> tuple[list, list, list]:
+def measure(setup: Setup, specs: list, method: str) -> tuple[list, list, list]:
     walls, cpus, outcomes = [], [], []
     for spec in specs:
         w0, c0 = time.perf_counter(), time.process_time()
-        o = T.run_trial(spec, method, setup)
+        o = trials.run_robot_trial(spec, method, setup)
         walls.append(time.perf_counter() - w0)
         cpus.append(time.process_time() - c0)
         outcomes.append((o.reached, o.held, o.failure))
@@ -41,12 +43,12 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--method", default="centroid-axis")
     args = ap.parse_args()
-    specs = T.single_object_specs(T.PRIMITIVES[:-2], args.trials_per_object, args.seed)
+    specs = trial_sets.single_object_specs(P.PRIMITIVES[:-2], args.trials_per_object, args.seed)
     load = os.getloadavg()[0]
-    with T.native_stdout_to_stderr():
-        T.run_trial(specs[0], args.method)  # warm up: imports, mesh and texture caches
-        fast = measure(T.Setup(), specs, args.method)
-        slow = measure(replace(T.Setup(), world=replace(WorldConfig(), solver_iterations=50)), specs, args.method)
+    with trials.native_stdout_to_stderr():
+        trials.run_robot_trial(specs[0], args.method)  # warm up: imports, mesh and texture caches
+        fast = measure(Setup(), specs, args.method)
+        slow = measure(replace(Setup(), world=replace(WorldConfig(), solver_iterations=50)), specs, args.method)
     agree = float(np.mean([a == b for a, b in zip(fast[2], slow[2], strict=True)]))
     report = {
         "benchmark": "single-object robot trial, full protocol (30 s hold), one process",

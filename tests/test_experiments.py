@@ -50,7 +50,7 @@ def test_the_drops_are_labelled_before_a_novel_object_report_and_only_then(tiny,
         calls.append((len(specs), workers))
         return {"drops": 87, "made": 0, "already_made": 87}
 
-    monkeypatch.setattr(E.drop_labels, "make_missing", make_missing)
+    monkeypatch.setattr(E.drop_labelling, "make_missing", make_missing)
     monkeypatch.setitem(E.REPORTS, "novel_ok", E.REPORTS["ok"])
     assert main(["experiments", "ok"]) == 0 and calls == []
     assert main(["experiments", "novel_ok", "--jobs", "2"]) == 0

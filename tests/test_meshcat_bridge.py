@@ -14,8 +14,10 @@ import pytest
 import umsgpack
 
 from grasplib.sim import meshcat_bridge as mb
-from grasplib.sim import trials as T
-from grasplib.sim.robot import load_panda
+from grasplib.sim import primitives as P
+from grasplib.sim import trials
+from grasplib.sim.robot import EyeToHandCamera, load_panda
+from grasplib.sim.trial_config import RobotTrialConfig, Setup
 from grasplib.sim.world import create_world
 
 
@@ -26,9 +28,9 @@ def _commands(html: str) -> list[dict]:
 
 
 def _recorded_trial(path):
-    setup = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=1.0))
+    setup = replace(Setup(), trial=replace(RobotTrialConfig(), hold=1.0))
     rec = mb.record(fps=10)
-    o = T.run_trial(T.TableSpec((T.primitive("cube"),), seed=5), "oracle", setup, observer=rec.observer)
+    o = trials.run_robot_trial(P.TableSpec((P.primitive("cube"),), seed=5), "oracle", setup, observer=rec.observer)
     assert o.held and rec.frames > 20
     return rec, mb.export_html(rec, path)
 
@@ -68,8 +70,8 @@ def test_shapes_are_placed_where_pybullet_has_them():
         c = world.client
         robot = load_panda(c)
         robot.reset(np.array(robot.config.rest) + np.array([0.3, 0.2, -0.2, 0.3, 0.4, -0.3, 0.5]))
-        q = T.primitive("marker")
-        body = T.spawn_primitive(c, q, (0.05, 0.02), 0.7)
+        q = P.primitive("marker")
+        body = P.spawn_primitive(c, q, (0.05, 0.02), 0.7)
         vis = mb.offline_visualizer()
         mb.show(vis, c, [robot.body, body], detail="collision")
         for b in (robot.body, body):
@@ -114,7 +116,7 @@ def test_show_twice_redraws_instead_of_piling_up():
 
 def test_markers_are_drawn():
     vis = mb.offline_visualizer()
-    cam = T.EyeToHandCamera.from_config()
+    cam = EyeToHandCamera.from_config()
     mb.camera_frustum(vis["camera"], cam)
     T_tcp = np.eye(4)
     T_tcp[:3, 3] = [0.0, 0.0, 0.05]

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from grasplib import camera as cam
+from grasplib import candidates
 from grasplib import rectangles as rect
 from grasplib.sim import labelling as lab
 from grasplib.sim import objects as objs
@@ -67,7 +68,7 @@ def test_box_is_grasped_across_its_narrow_side_only(scene):
     assert all(lab.REASONS[r] in ("no_contact", "pregrasp_collision", "dropped_in_lift") for r in wide["reasons"])
     # graded as the rule says when left to decide by itself
     full = labeller.label({"rect": rect_across(scene, False, WIDTH + 0.025)}, seed=0, index=0)
-    assert full["grade"] >= 1 and len(full["outcomes"]) == lab.TrialConfig().max_tries
+    assert full["grade"] >= 1 and len(full["outcomes"]) == lab.GripperTrialConfig().max_tries
 
 
 def test_same_seed_same_outcomes_across_worlds():
@@ -94,21 +95,21 @@ def test_antipodal_candidates_span_the_graspable_side(scene):
     narrow_theta = rect_across(scene, False, 0.05)[2]
     off_axis = 0
     for seed in range(3):
-        cands = lab.sample_candidates(ideal, ids, K, np.random.default_rng(seed))
+        cands = candidates.sample_candidates(ideal, ids, K, np.random.default_rng(seed))
         anti = [c for c in cands if c["source"] == "antipodal"]
         rand = [c for c in cands if c["source"] == "random"]
-        assert len(anti) == lab.CandidateConfig().antipodal_per_object
-        assert len(rand) == lab.CandidateConfig().random_per_object
+        assert len(anti) == candidates.CandidateConfig().antipodal_per_object
+        assert len(rand) == candidates.CandidateConfig().random_per_object
         for c in cands:  # every candidate is centred on the object
             assert ids[int(round(c["rect"][1])), int(round(c["rect"][0]))] == 1
         # the long side (12 cm) never fits: antipodal pairs cross the narrow side, except a few that cut a corner
         # (edge normals at a corner are ill-defined on a pixel grid)
         off_axis += sum(rect.angle_difference(c["rect"][2], narrow_theta) > np.radians(35) for c in anti)
-    assert off_axis <= 0.15 * 3 * lab.CandidateConfig().antipodal_per_object
+    assert off_axis <= 0.15 * 3 * candidates.CandidateConfig().antipodal_per_object
 
 
 def test_grading_rule():
-    t = lab.TrialConfig()
+    t = lab.GripperTrialConfig()
     assert (t.max_tries, t.good_successes) == (5, 4)
     assert lab.grade(5, 5) == 2 and lab.grade(4, 5) == 1 and lab.grade(3, 5) == 0 and lab.grade(0, 2) == 0
     assert lab.decided(1, 3) and lab.decided(3, 5) and lab.decided(0, 5)
@@ -125,7 +126,8 @@ def test_matrix_to_quat_matches_scipy():
 
 def test_near_misses_sit_just_outside_the_object(scene):
     world, bodies, camera, ideal, ids = scene
-    cands = lab.sample_candidates(ideal, ids, K, np.random.default_rng(5), lab.CandidateConfig(near_per_object=6))
+    cands = candidates.sample_candidates(ideal, ids, K, np.random.default_rng(5),
+                                         candidates.CandidateConfig(near_per_object=6))
     near = [c for c in cands if c["source"] == "near"]
     assert len(near) == 6
     ys, xs = np.nonzero(ids)
@@ -142,7 +144,7 @@ def test_confirmation_continues_the_perturbation_stream_and_decides_good(scene):
     world, bodies, camera, ideal, ids = scene
     labeller = lab.Labeller(world, bodies, camera, ideal)
     cand = {"rect": rect_across(scene, False, WIDTH + 0.02)}
-    t = lab.TrialConfig()
+    t = lab.GripperTrialConfig()
     ten = labeller.label(cand, seed=3, index=2, tries=t.max_tries + t.confirm_tries)  # one uninterrupted stream
     provisional = {**labeller.label(cand, seed=3, index=2, tries=t.max_tries), "grade": 1}
     assert lab.needs_confirmation(provisional)

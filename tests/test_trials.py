@@ -1,4 +1,4 @@
-"""Robot trials (issue #5): constructed positive and negative cases, failure reasons, determinism, baselines.
+"""Robot trials: constructed positive and negative cases, failure reasons, determinism, baselines.
 
 Trials here hold for 2 simulated seconds instead of Jiang's 30 to keep the suite fast; the protocol is otherwise
 the full one (pregrasp 10 cm, straight approach, close, lift 20 cm).
@@ -14,56 +14,59 @@ from grasplib import rectangles as rect
 from grasplib.baselines import CentroidAxis, Oracle, RandomCandidate, object_mask
 from grasplib.camera import KINECT_V1
 from grasplib.cli import main
-from grasplib.detectors import create, names
+from grasplib.detectors import Detections, create, names
 from grasplib.frame import Frame
-from grasplib.sim import trials as T
+from grasplib.sim import clearing, execution, grasp_pose, ik, motion, trial_scene, trial_sets, trial_specs, trials
+from grasplib.sim import primitives as P
+from grasplib.sim.trial_config import RobotTrialConfig, Setup
 
-FAST = replace(T.Setup(), trial=replace(T.TrialConfig(), hold=2.0))
+FAST = replace(Setup(), trial=replace(RobotTrialConfig(), hold=2.0))
 
 
 @pytest.mark.parametrize("method", ["oracle", "centroid-axis"])
 def test_a_graspable_box_is_picked_and_held(method):
-    o = T.run_trial(T.TableSpec((T.primitive("small box"),), seed=5), method, FAST)
+    o = trials.run_robot_trial(P.TableSpec((P.primitive("small box"),), seed=5), method, FAST)
     assert (o.prediction_correct, o.reached, o.grasped, o.held, o.failure) == (True, True, True, True, ""), o
     assert o.target == "small box" and 0.04 < o.width <= 0.09
 
 
 def test_an_object_wider_than_the_gripper_fails_with_the_right_reason():
-    spec = T.TableSpec((T.primitive("wide box"),), seed=5)
-    o = T.run_trial(spec, "centroid-axis", FAST)
+    spec = P.TableSpec((P.primitive("wide box"),), seed=5)
+    o = trials.run_robot_trial(spec, "centroid-axis", FAST)
     assert o.width > 0.08  # the rectangle asks for more than the gripper's 8 cm
     # the depth map shows the open pads would land on the box: the robot does not move
     assert not o.reached and not o.held and o.failure == "no_clearance" and o.sim_time == 0.0, o
     assert "more than the hand's opening plus the labels' margins (104 mm)" in o.detail
     # the depth map alone refuses it too: the open pads would land on the box
     roomy = replace(FAST, trial=replace(FAST.trial, width_allowance=1.0))
-    assert "no opening clears the depth map" in T.run_trial(spec, "centroid-axis", roomy).detail
+    assert "no opening clears the depth map" in trials.run_robot_trial(spec, "centroid-axis", roomy).detail
     assert o.prediction_correct is False  # no graspable label exists
     # without the check the robot tries, and its fingers hit the box on the way down
     blind = replace(FAST, trial=replace(FAST.trial, clearance=False))
-    assert T.run_trial(spec, "centroid-axis", blind).failure == "collision_on_approach"
+    assert trials.run_robot_trial(spec, "centroid-axis", blind).failure == "collision_on_approach"
     # the oracle has no positive label to offer: no detection, not a crash
-    assert T.run_trial(spec, "oracle", FAST).failure == "no_detection"
+    assert trials.run_robot_trial(spec, "oracle", FAST).failure == "no_detection"
 
 
 def test_an_object_without_depth_is_still_grasped_and_bare_table_is_refused():
     # a dark object: the sensor returns no depth on it (grasplib.sim.render); here the block's pixels are blanked
     # (a low one: the hand, which cannot see how tall it is, goes down as far as the fingers' paths allow)
-    scene = T.Scene.build(T.TableSpec((T.primitive("long block"),), seed=5), FAST)
-    kin = T.ikmod.Kinematics(FAST.robot)
+    scene = trial_scene.Scene.build(P.TableSpec((P.primitive("long block"),), seed=5), FAST)
+    kin = ik.Kinematics(FAST.robot)
     try:
         on_block = scene.frame.object_ids > 0
         scene.frame = replace(scene.frame, depth=np.where(on_block, np.nan, scene.frame.depth))
         pts, unseen = scene.cloud(FAST.trial.depth_filter, FAST.trial.hole_fill)
         assert unseen.sum() >= on_block.sum() and np.abs(pts[:, 2]).max() < 0.01  # nothing seen above the table
         assert np.abs(pts[unseen, 2]).max() < 0.005  # the unseen pixels lie where their rays meet the table
-        o, _ = T._trial_on(scene, "oracle", FAST, None, kin, None)
+        o, _ = execution.trial_on(scene, "oracle", FAST, None, kin, None)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
         # a grasp on the bare table beside it is still refused as empty
         box_uv = np.argwhere(on_block).mean(axis=0)[::-1]
         bare = rect.centre_to_corners(np.array([box_uv[0] + 150, box_uv[1], 0.0, 40.0, 20.0]))[0]
-        T_bare, width = T.grasp_pose_world(scene.frame, rect.corners_to_centre(bare)[0], scene.camera, FAST.trial)
-        assert T.clear_pose(scene, T_bare, width, FAST.trial, kin)[0] is None
+        T_bare, width = grasp_pose.grasp_pose_world(scene.frame, rect.corners_to_centre(bare)[0], scene.camera,
+                                                    FAST.trial)
+        assert grasp_pose.clear_pose(scene, T_bare, width, FAST.trial, kin)[0] is None
     finally:
         kin.close()
         scene.close()
@@ -80,24 +83,24 @@ def test_a_rectangle_wider_than_the_hand_and_the_labels_margins_is_refused_befor
     scene = type("S", (), {"robot": robot, "clearance_points": staticmethod(look)})()
     widest = FAST.robot.max_opening + FAST.trial.width_allowance
     assert abs(widest - 0.104) < 1e-9  # 8 cm and the labeller's 12 mm on each side
-    T_, opening, why = T.clear_pose(scene, np.eye(4), widest + 0.001, FAST.trial, None)
+    T_, opening, why = grasp_pose.clear_pose(scene, np.eye(4), widest + 0.001, FAST.trial, None)
     assert T_ is None and opening == 0.0 and "105 mm wide" in why
     with pytest.raises(Looked):  # within the limit, the depth map decides
-        T.clear_pose(scene, np.eye(4), widest - 0.001, FAST.trial, None)
+        grasp_pose.clear_pose(scene, np.eye(4), widest - 0.001, FAST.trial, None)
 
 
 def test_same_seed_twice_gives_identical_outcomes():
-    spec = T.TableSpec((T.primitive("marker"),), seed=17)
-    a = T.run_trial(spec, "random-candidate", FAST).to_dict()
-    b = T.run_trial(spec, "random-candidate", FAST).to_dict()
+    spec = P.TableSpec((P.primitive("marker"),), seed=17)
+    a = trials.run_robot_trial(spec, "random-candidate", FAST).to_dict()
+    b = trials.run_robot_trial(spec, "random-candidate", FAST).to_dict()
     assert a == b
-    c = T.run_trial(replace(spec, seed=18), "random-candidate", FAST).to_dict()
+    c = trials.run_robot_trial(replace(spec, seed=18), "random-candidate", FAST).to_dict()
     assert c != a  # another seed places the object elsewhere
 
 
 def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
-    scene = T.Scene.build(T.TableSpec((T.primitive("cube"),), seed=2), FAST)
-    kin = T.ikmod.Kinematics(FAST.robot)
+    scene = trial_scene.Scene.build(P.TableSpec((P.primitive("cube"),), seed=2), FAST)
+    kin = ik.Kinematics(FAST.robot)
     try:
         body = scene.bodies[0]
 
@@ -105,8 +108,8 @@ def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
             if stage == "approach":
                 scene.world.client.resetBaseVelocity(body, [500.0, 0.0, 0.0])
 
-        best = create("oracle").detect(scene.frame).best
-        r = T.execute(scene, best, FAST.trial, kin, observer=kick)
+        best = create("oracle").detect(scene.frame)[0]
+        r = execution.execute(scene, best, FAST.trial, kin, observer=kick)
     finally:
         kin.close()
         scene.close()
@@ -114,11 +117,11 @@ def test_a_physics_blowup_becomes_a_failed_trial_not_an_exception():
 
 
 TIMEOUT = "timeout: joint error 0.004 rad after 1.5 s"
-REAL_MOVE = T._Run.move  # captured before any test patches it
+REAL_MOVE = motion.TrialRun.move  # captured before any test patches it
 
 
 def approach_ends_at(k, result, moved):
-    """A stand-in for ``_Run.move`` whose ``k``-th straight-approach step returns ``result`` (a stop) after moving
+    """A stand-in for ``TrialRun.move`` whose ``k``-th straight-approach step returns ``result`` (a stop) after moving
     there (``moved``) or without moving; every other motion is the real one. Fresh for each trial."""
     real = REAL_MOVE
     calls = []
@@ -136,13 +139,13 @@ def test_an_approach_stopped_short_is_judged_by_how_close_it_got(monkeypatch):
     # the approach is a guarded move: something the robot does not watch (the table under a tilted pad) stops it,
     # and the reach check decides. Stopped at the very end of its last step, it closes and holds; stopped before
     # its first step, it is 10 cm short of the grasp and fails with the distance
-    spec = T.TableSpec((T.primitive("cube"),), seed=1)
+    spec = P.TableSpec((P.primitive("cube"),), seed=1)
     n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
-    monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, TIMEOUT, moved=True))
-    o = T.run_trial(spec, "oracle", FAST)
+    monkeypatch.setattr(motion.TrialRun, "move", approach_ends_at(n_app, TIMEOUT, moved=True))
+    o = trials.run_robot_trial(spec, "oracle", FAST)
     assert (o.reached, o.held, o.failure) == (True, True, ""), o
-    monkeypatch.setattr(T._Run, "move", approach_ends_at(1, TIMEOUT, moved=False))
-    o = T.run_trial(spec, "oracle", FAST)
+    monkeypatch.setattr(motion.TrialRun, "move", approach_ends_at(1, TIMEOUT, moved=False))
+    o = trials.run_robot_trial(spec, "oracle", FAST)
     assert not o.reached and o.failure == "timeout" and "grasp pose missed by" in o.detail, o
 
 
@@ -151,23 +154,23 @@ def test_an_approach_stopped_by_a_touch_closes_there_only_when_it_is_at_the_gras
     # the hand is at the grasp, so it closes and holds; at the first step it is 10 cm short and the touch fails the
     # reaching. Without stop_on_contact the same touch at the grasp fails it too
     touch = "collision: robot touched body 2 with 2.0 N"
-    spec = T.TableSpec((T.primitive("cube"),), seed=1)
+    spec = P.TableSpec((P.primitive("cube"),), seed=1)
     n_app = int(round(FAST.trial.pregrasp / FAST.trial.approach_step))
-    monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, touch, moved=True))
-    o = T.run_trial(spec, "oracle", FAST)
+    monkeypatch.setattr(motion.TrialRun, "move", approach_ends_at(n_app, touch, moved=True))
+    o = trials.run_robot_trial(spec, "oracle", FAST)
     assert (o.reached, o.held, o.failure) == (True, True, ""), o
     strict = replace(FAST, trial=replace(FAST.trial, stop_on_contact=False))
-    monkeypatch.setattr(T._Run, "move", approach_ends_at(n_app, touch, moved=True))
-    o = T.run_trial(spec, "oracle", strict)
+    monkeypatch.setattr(motion.TrialRun, "move", approach_ends_at(n_app, touch, moved=True))
+    o = trials.run_robot_trial(spec, "oracle", strict)
     assert (o.reached, o.failure, o.detail) == (False, "collision_on_approach", "approach: " + touch), o
-    monkeypatch.setattr(T._Run, "move", approach_ends_at(1, touch, moved=False))
-    o = T.run_trial(spec, "oracle", FAST)
+    monkeypatch.setattr(motion.TrialRun, "move", approach_ends_at(1, touch, moved=False))
+    o = trials.run_robot_trial(spec, "oracle", FAST)
     assert not o.reached and o.failure == "collision_on_approach", o
     assert o.detail.startswith("approach: " + touch + ", grasp pose missed by 10"), o
 
 
 # a 5 mm bar, as thick as the novel spoons' handles
-THIN_BAR = T.Primitive("thin bar", "bar", "box", (0.03, 0.12, 0.005), 0.03, 0.9, (0.2, 0.6, 0.3, 1.0))
+THIN_BAR = P.Primitive("thin bar", "bar", "box", (0.03, 0.12, 0.005), 0.03, 0.9, (0.2, 0.6, 0.3, 1.0))
 
 
 def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
@@ -175,10 +178,10 @@ def test_a_bar_thinner_than_the_old_fingertip_floor_is_pinched():
     # they would close 4.8 mm above it, on its top edge, and miss
     high = replace(FAST, trial=replace(FAST.trial, min_tcp_height=0.012))
     for seed in (0, 1):
-        spec = T.TableSpec((THIN_BAR,), seed=seed)
-        o = T.run_trial(spec, "oracle", FAST)
+        spec = P.TableSpec((THIN_BAR,), seed=seed)
+        o = trials.run_robot_trial(spec, "oracle", FAST)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
-        o = T.run_trial(spec, "oracle", high)
+        o = trials.run_robot_trial(spec, "oracle", high)
         assert (o.reached, o.held, o.failure) == (True, False, "missed"), o
 
 
@@ -188,22 +191,22 @@ def test_a_flat_object_seen_by_a_tilted_camera_is_pinched_with_the_closing_line_
     tilted = replace(FAST, camera=replace(FAST.camera, eye=(0.19, 0.0, 0.70)))
     untouched = replace(tilted, trial=replace(tilted.trial, level_closing=False))
     for seed, failure in ((0, "missed"), (4, "timeout")):  # timeout: the lower fingertip stopped on the table
-        spec = T.TableSpec((THIN_BAR,), seed=seed)
-        o = T.run_trial(spec, "oracle", tilted)
+        spec = P.TableSpec((THIN_BAR,), seed=seed)
+        o = trials.run_robot_trial(spec, "oracle", tilted)
         assert (o.reached, o.held, o.failure) == (True, True, ""), o
-        assert T.run_trial(spec, "oracle", untouched).failure == failure
+        assert trials.run_robot_trial(spec, "oracle", untouched).failure == failure
 
 
 def test_the_closing_line_is_levelled_only_at_the_tcps_floor():
     G = np.column_stack([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # a vertical closing line: kept
-    np.testing.assert_array_equal(T._levelled(G), G)
-    scene = T.Scene.build(T.TableSpec((T.primitive("small box"), T.primitive("lid")), seed=2), FAST)
+    np.testing.assert_array_equal(grasp_pose.levelled(G), G)
+    scene = trial_scene.Scene.build(P.TableSpec((P.primitive("small box"), P.primitive("lid")), seed=2), FAST)
     try:
         f, off = scene.frame, replace(FAST.trial, level_closing=False)
         floored = turned = 0
         for params in rect.corners_to_centre(f.positives):
-            T_level, w_level = T.grasp_pose_world(f, params, scene.camera, FAST.trial)
-            T_tilt, w_tilt = T.grasp_pose_world(f, params, scene.camera, off)
+            T_level, w_level = grasp_pose.grasp_pose_world(f, params, scene.camera, FAST.trial)
+            T_tilt, w_tilt = grasp_pose.grasp_pose_world(f, params, scene.camera, off)
             assert w_level == w_tilt
             if T_tilt[2, 3] <= FAST.trial.min_tcp_height + 1e-9:  # the floor holds the TCP up: a flat object
                 assert abs(T_level[2, 1]) < 1e-9  # closing (the TCP's +y) level with the table
@@ -219,33 +222,33 @@ def test_the_closing_line_is_levelled_only_at_the_tcps_floor():
 
 
 def test_the_dataset_share_of_graspable_scenes_counts_what_the_novel_trials_take():
-    share = T.dataset_graspable_share("test")
-    specs = T.novel_object_specs(10, 0)
+    share = trial_sets.dataset_graspable_share("test")
+    specs = trial_sets.novel_object_specs(10, 0)
     assert len(specs) == 10 * len(share)  # every test category has dataset scenes, in the same sorted order
     for i, (cat, (scenes, graspable)) in enumerate(share.items()):
         assert 0 <= graspable <= scenes
         taken = specs[10 * i:10 * (i + 1)]
-        assert sum(isinstance(q, T.DatasetScene) for q in taken) == min(10, graspable), cat
-        assert all(isinstance(q, T.CatalogueScene) for q in taken[min(10, graspable):])
+        assert sum(isinstance(q, trial_specs.DatasetScene) for q in taken) == min(10, graspable), cat
+        assert all(isinstance(q, trial_specs.CatalogueScene) for q in taken[min(10, graspable):])
 
 
 def test_unreachable_grasp_is_reported():
-    far = replace(T.Setup(), robot=replace(T.Setup().robot, base_position=(-1.6, 0.0, 0.0)),
+    far = replace(Setup(), robot=replace(Setup().robot, base_position=(-1.6, 0.0, 0.0)),
                   trial=FAST.trial)
-    o = T.run_trial(T.TableSpec((T.primitive("cube"),), seed=1), "oracle", far)
+    o = trials.run_robot_trial(P.TableSpec((P.primitive("cube"),), seed=1), "oracle", far)
     assert o.failure == "unreachable" and "reach" in o.detail and not o.reached
 
 
 def test_table_clearing_removes_held_objects():
-    spec = T.TableSpec((T.primitive("cube"), T.primitive("marker")), seed=3, spread=0.12)
-    res = T.clear_table(spec, "oracle", FAST)
+    spec = P.TableSpec((P.primitive("cube"), P.primitive("marker")), seed=3, spread=0.12)
+    res = clearing.clear_table(spec, "oracle", FAST)
     assert res.n_objects == 2 and len(res.attempts) >= res.cleared
     assert res.cleared == sum(a.held for a in res.attempts)
     assert res.cleared >= 1 and res.percent_cleared == 100.0 * res.cleared / 2
 
 
 def test_labels_of_primitives_span_the_narrow_side():
-    scene = T.Scene.build(T.TableSpec((T.primitive("long block"),), seed=4), FAST)
+    scene = trial_scene.Scene.build(P.TableSpec((P.primitive("long block"),), seed=4), FAST)
     try:
         f = scene.frame
         assert len(f.positives) == 3 and list(f.grades) == [2, 1, 1]  # across the 3 cm side only
@@ -325,7 +328,7 @@ def test_a_labelled_dataset_scene_runs_with_its_physics_labels():
     names_ = sorted(f.name.split(".")[0] for f in (ds.DEFAULT_OUT / "scenes").glob("single_*.json.gz"))
     if not names_:
         pytest.skip("no dataset scene built yet (python -m grasplib dataset build)")
-    scene = T.Scene.build(T.DatasetScene(names_[0], seed=1), FAST)
+    scene = trial_scene.Scene.build(trial_specs.DatasetScene(names_[0], seed=1), FAST)
     try:
         record = ds.decode(ds.DEFAULT_OUT / "scenes" / f"{names_[0]}.json.gz")
         pos, _ = ds.positives_negatives(record)
@@ -345,7 +348,7 @@ def test_the_fingers_open_to_the_rectangle_width_before_the_approach(open_to):
         if stage == "approach":
             seen.append(scene.robot.finger_opening())
 
-    o = T.run_trial(T.TableSpec((T.primitive("marker"),), seed=5), "oracle", setup, observer=observer)
+    o = trials.run_robot_trial(P.TableSpec((P.primitive("marker"),), seed=5), "oracle", setup, observer=observer)
     assert seen and o.width < 0.06  # a marker's label asks for much less than the gripper's 8 cm
     expected = o.width if open_to == "rectangle" else FAST.robot.max_opening
     assert abs(np.median(seen) - expected) < 0.004, (np.median(seen), expected)
@@ -353,20 +356,22 @@ def test_the_fingers_open_to_the_rectangle_width_before_the_approach(open_to):
 
 def test_an_unknown_opening_rule_is_refused():
     with pytest.raises(ValueError, match="open_to"):
-        T.TrialConfig(open_to="half")
+        RobotTrialConfig(open_to="half")
 
 
 def test_the_first_clear_rectangle_is_taken_and_the_best_when_none_is(monkeypatch):
     corners = rect.centre_to_corners(np.array([[100.0 + 10 * k, 100.0, 0.0, 40.0, 20.0] for k in range(6)]))
     scene = type("S", (), {"frame": None, "camera": None})()
-    monkeypatch.setattr(T, "grasp_pose_world", lambda frame, params, camera, config: (np.eye(4) * params[0], 0.05))
+    monkeypatch.setattr(grasp_pose, "grasp_pose_world",
+                        lambda frame, params, camera, config, pose: (np.eye(4) * params[0], 0.05))
     clear = set()
-    monkeypatch.setattr(T, "clear_pose",
-                        lambda sc, Tg, w, config, kin: (Tg if round(Tg[0, 0]) in clear else None, w, ""))
+    monkeypatch.setattr(grasp_pose, "clear_pose",
+                        lambda sc, Tg, w, config, kin, table: (Tg if round(Tg[0, 0]) in clear else None, w, ""))
     cfg = replace(FAST.trial, clearance_candidates=4)
-    assert T.first_clear(scene, corners, cfg, None) == 0  # none clear: the best, which then fails as no_clearance
+    corners = Detections(corners, -np.arange(len(corners), dtype=float))
+    assert grasp_pose.first_clear(scene, corners, cfg, None) == 0  # none clear: the best, failing as no_clearance
     clear.update({130, 140})
-    assert T.first_clear(scene, corners, cfg, None) == 3  # the first clear one
+    assert grasp_pose.first_clear(scene, corners, cfg, None) == 3  # the first clear one
     clear.clear()
     clear.add(150)  # clear, but beyond the 4 candidates tried
-    assert T.first_clear(scene, corners, cfg, None) == 0
+    assert grasp_pose.first_clear(scene, corners, cfg, None) == 0

@@ -33,6 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import paths
+from .. import rectangles as rect
+from ..candidates import CandidateConfig, sample_candidates
+from ..files import atomic_write, remove_unfinished
 
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
@@ -130,7 +133,7 @@ def confirm_scene(record: dict, plan: BuildPlan | None = None) -> dict:
             confirmed = labeller.trials_run
         finally:
             world.close()
-    pos, neg, ok = quota(out["candidates"], plan, lab.TrialConfig().max_tries)
+    pos, neg, ok = quota(out["candidates"], plan, lab.GripperTrialConfig().max_tries)
     out.update(format=FORMAT, trials=record["trials"] + confirmed, positives=pos, negatives=neg, meets_quota=ok,
                confirmation_trials=confirmed, config=lab.config_dict())
     return out
@@ -179,7 +182,6 @@ def label_candidates(labeller, frame, seed: int, plan: BuildPlan, kind: str = "s
     ``labeller``, in up to ``plan.rounds`` rounds until the scene meets the quota; Good grades stay provisional.
     Returns the candidates (each with its ``round``) and the rounds run. Candidate draws come from
     ``default_rng([seed, 101, round])`` and trial perturbations from ``seed``."""
-    from . import labelling as lab
 
     per = ((plan.antipodal, plan.random, plan.near) if kind == "single"
            else (plan.clutter_antipodal, plan.clutter_random, plan.clutter_near))
@@ -193,8 +195,8 @@ def label_candidates(labeller, frame, seed: int, plan: BuildPlan, kind: str = "s
         if rounds > 0:
             a = a if pos < plan.min_positives else 0
             r, m = (r, m) if neg < plan.min_negatives else (0, 0)
-        cconf = lab.CandidateConfig(antipodal_per_object=a, random_per_object=r, near_per_object=m)
-        new = lab.sample_candidates(frame.meta["ideal_depth"], frame.object_ids, frame.K, rng, cconf)
+        cconf = CandidateConfig(antipodal_per_object=a, random_per_object=r, near_per_object=m)
+        new = sample_candidates(frame.meta["ideal_depth"], frame.object_ids, frame.K, rng, cconf)
         rounds += 1
         for c in new:
             c["round"] = rounds - 1
@@ -226,12 +228,6 @@ def _task(plan_dict: dict, kind: str, index: int, previous: dict | None = None) 
     return scene_name(kind, index), encode(record)
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
-
-
 def jobs(plan: BuildPlan) -> list[tuple[str, int]]:
     """The scenes of a plan in build order: clutter scenes interleaved evenly among the single ones, so that a
     build stopped early holds both kinds in proportion (the files do not depend on the order)."""
@@ -257,9 +253,8 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
         if not old.compatible(plan):
             raise UserError(f"{paths.relative(plan_file)} was built with {old}; this build asks for {plan}: "
                             "use another --out or the same parameters")
-    _atomic_write(plan_file, (json.dumps(asdict(plan), sort_keys=True, indent=1) + "\n").encode())
-    for stale in sorted((out / "scenes").glob(".*.tmp")):  # a killed build's unfinished write
-        stale.unlink()
+    atomic_write(plan_file, (json.dumps(asdict(plan), sort_keys=True, indent=1) + "\n").encode())
+    remove_unfinished(out / "scenes")  # a killed build's unfinished writes
     todo = []  # (kind, index, previous record to upgrade or None)
     for k, i in jobs(plan):
         f = out / "scenes" / f"{scene_name(k, i)}.json.gz"
@@ -287,13 +282,13 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
                                          key=f"grasplib-{scene_name(k, i)}-{plan.seed}") for k, i, prev in todo]
                 for fut in dask_completed(futures):
                     name, data = fut.result()
-                    _atomic_write(out / "scenes" / f"{name}.json.gz", data)
+                    atomic_write(out / "scenes" / f"{name}.json.gz", data)
                     written += 1
                     bar.update()
         elif workers <= 1:
             for k, i, prev in todo:
                 name, data = _task(pd, k, i, prev)
-                _atomic_write(out / "scenes" / f"{name}.json.gz", data)
+                atomic_write(out / "scenes" / f"{name}.json.gz", data)
                 written += 1
                 bar.update()
         else:
@@ -301,7 +296,7 @@ def build(plan: BuildPlan, out: Path = DEFAULT_OUT, workers: int = 1, scheduler:
                 futures = [ex.submit(_task, pd, k, i, prev) for k, i, prev in todo]
                 for fut in as_completed(futures):
                     name, data = fut.result()
-                    _atomic_write(out / "scenes" / f"{name}.json.gz", data)
+                    atomic_write(out / "scenes" / f"{name}.json.gz", data)
                     written += 1
                     bar.update()
     finally:
@@ -324,20 +319,38 @@ def positives_negatives(record: dict) -> tuple[list[dict], list[dict]]:
     return pos, neg
 
 
+@dataclass(frozen=True)
+class RecordLabels:
+    """A labelled record's labels as a :class:`~grasplib.frame.Frame` holds them: ``positives`` ``(P, 4, 2)`` and
+    ``negatives`` ``(N, 4, 2)`` corners (pixels, the convention of :mod:`grasplib.rectangles`), ``grades`` ``(P,)``
+    int64 per positive (Le 2010: 1 Good, 2 Very Good)."""
+
+    positives: np.ndarray
+    negatives: np.ndarray
+    grades: np.ndarray
+
+
+def record_labels(record: dict) -> RecordLabels:
+    """The labels of a physics-labelled record (a dataset scene or a trial drop: both hold ``candidates`` and
+    ``config``), from :func:`positives_negatives`: the one place where candidates become rectangles."""
+    pos, neg = positives_negatives(record)
+    return RecordLabels(
+        positives=rect.centre_to_corners(np.array([c["rect"] for c in pos], float).reshape(-1, 5)),
+        negatives=rect.centre_to_corners(np.array([c["rect"] for c in neg], float).reshape(-1, 5)),
+        grades=np.array([c["grade"] for c in pos], dtype=np.int64))
+
+
 def record_frame(record: dict):
     """Re-render a record's scene (deterministic) → :class:`~grasplib.frame.Frame` with its labels: positives,
     negatives (corners), ``grades`` per positive, and ``meta["candidates"]`` (every tried candidate)."""
-    from .. import rectangles as rect
     from . import objects as objs
     from . import scene as sc
 
     catalogue = objs.load_catalogue()
     frame, world, _ = sc.render_frame(sc.SceneSpec.from_dict(record["scene"]), catalogue)
     world.close()
-    pos, neg = positives_negatives(record)
-    frame.positives = rect.centre_to_corners(np.array([c["rect"] for c in pos]).reshape(-1, 5))
-    frame.negatives = rect.centre_to_corners(np.array([c["rect"] for c in neg]).reshape(-1, 5))
-    frame.grades = np.array([c["grade"] for c in pos], dtype=np.int64)
+    labels = record_labels(record)
+    frame.positives, frame.negatives, frame.grades = labels.positives, labels.negatives, labels.grades
     frame.meta.update(candidates=record["candidates"], split=record["split"], kind=record["kind"],
                       object_name="+".join(o["name"] for o in record["objects"]))
     return frame
@@ -371,11 +384,11 @@ def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None =
         np.savez_compressed(buf, ideal_depth=frame.meta["ideal_depth"], object_ids=frame.object_ids,
                             background_depth=frame.background.depth,
                             background_ideal_depth=frame.background.meta["ideal_depth"])
-        _atomic_write(Path(f"{stem}sim.npz"), buf.getvalue())
+        atomic_write(Path(f"{stem}sim.npz"), buf.getvalue())
         side = {"name": rec["name"], "kind": rec["kind"], "split": rec["split"], "objects": rec["objects"],
                 "grades": frame.grades.tolist(), "candidates": rec["candidates"],
                 "camera": rec["scene"]["camera"], "poses": rec["scene"]["objects"]}
-        _atomic_write(Path(f"{stem}sim.json"), (json.dumps(side, sort_keys=True) + "\n").encode())
+        atomic_write(Path(f"{stem}sim.json"), (json.dumps(side, sort_keys=True) + "\n").encode())
         name = "+".join(o["name"] for o in rec["objects"])
         rows.append((image_id, rec["objects"][0]["id"] if rec["kind"] == "single" else rec["name"], name, bg))
         image_id += 1
@@ -401,7 +414,7 @@ def ensure_exported(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, progress:
         for old in sorted(out.glob("[0-9][0-9]")):
             shutil.rmtree(old)
     export(root, out, progress=progress, require_quota=require_quota, point_cloud=point_cloud)
-    _atomic_write(stamp_file, stamp.encode())
+    atomic_write(stamp_file, stamp.encode())
     return out
 
 
@@ -495,6 +508,6 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"no single-object scenes under {paths.relative(args.source)}")
         result = quality_check(recs, tries=args.tries, seed=args.seed, progress=True)
         if args.out:
-            _atomic_write(Path(args.out), (json.dumps(result, sort_keys=True, indent=1) + "\n").encode())
+            atomic_write(Path(args.out), (json.dumps(result, sort_keys=True, indent=1) + "\n").encode())
     print(json.dumps(result, sort_keys=True))
     return 0

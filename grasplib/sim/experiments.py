@@ -1,13 +1,13 @@
 """``python -m grasplib experiments`` — every committed robot-trial report of ``data/trials/``, remade by one command.
 
-Each report is one run of ``python -m grasplib trials …`` with the arguments listed in :data:`REPORTS`; notebook 05
+Each report is one run of ``python -m grasplib trials …`` with the arguments listed in :data:`REPORTS`; notebook 09
 reads the reports, so it re-executes in the test budget while the trials themselves (about 100 CPU-minutes in all
 on this 2-core machine) do not. Reports are made one after another, or ``--jobs N`` at a time, and each is written
 in one piece when its run finishes. Reports that already exist are kept unless named with ``--force``, so an
 interrupted run resumes where it stopped (to remake everything resumably: delete the reports, then run).
 
 Before any novel-object report, the fresh drops among its scenes are labelled by physics
-(:mod:`grasplib.sim.drop_labels`, ``data/trials/drop_labels/``), once: made only where missing, never by
+(:mod:`grasplib.sim.drop_labelling`, ``data/trials/drop_labels/``), once: made only where missing, never by
 ``--force``, since they depend on the scenes and not on the detectors.
 """
 
@@ -21,8 +21,9 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 from .. import paths
-from . import drop_labels
-from .trials import novel_object_specs
+from ..files import atomic_write
+from . import drop_labelling, drop_labels
+from .trial_sets import novel_object_specs
 
 OUT = paths.DATA / "trials"
 JIANG_REAL = ("--method", "jiang2011-two-step-rgbd", "--model", "data/models/jiang2011-two-step-rgbd.npz")
@@ -73,15 +74,12 @@ def make(name: str) -> tuple[str, float, str]:
     ``(name, seconds, error)``; a failed run leaves no report (and any earlier one untouched)."""
     OUT.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    part = OUT / f".{name}.json.part"
-    with open(part, "w") as out:
-        res = subprocess.run([sys.executable, *command(name)[1:]], stdout=out, stderr=subprocess.PIPE, text=True,
-                             cwd=paths.REPO, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    res = subprocess.run([sys.executable, *command(name)[1:]], capture_output=True, text=True, cwd=paths.REPO,
+                         env={**os.environ, "OMP_NUM_THREADS": "1"})
     if res.returncode != 0:
-        part.unlink(missing_ok=True)
         tail = res.stderr.strip().splitlines()[-1:] or [f"exit status {res.returncode}"]
         return name, time.perf_counter() - t0, tail[0]
-    part.replace(OUT / f"{name}.json")
+    atomic_write(OUT / f"{name}.json", res.stdout)
     return name, time.perf_counter() - t0, ""
 
 
@@ -110,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     todo = [n for n in names if args.force or not (OUT / f"{n}.json").is_file()]
     if any(n.startswith("novel_") for n in todo):
         # the novel-object reports' fresh drops get their physics labels first (resumable, kept once made)
-        made = drop_labels.make_missing(novel_object_specs(NOVEL_TRIALS, NOVEL_SEED), args.jobs)
+        made = drop_labelling.make_missing(novel_object_specs(NOVEL_TRIALS, NOVEL_SEED), args.jobs)
         print(f"drop labels: {made['made']} made, {made['already_made']} already made", flush=True)
     print(f"{len(todo)} of {len(names)} reports to make, {max(1, args.jobs)} at a time", flush=True)
     failed = []

@@ -1,15 +1,13 @@
-"""Labels by physics: candidate rectangles, free-floating parallel-jaw gripper trials, and grades (issue #3).
+"""Labels by physics: free-floating parallel-jaw gripper trials of candidate rectangles, and grades.
 
-Candidates (:func:`sample_candidates`) cover every visible object: *antipodal* pairs — two points where a line
-through the object meets a depth edge (or the object's silhouette) with edge normals within ``antipodal_deg`` of
-the line, the rectangle spanning them plus a margin — and *random* rectangles centred on the object's mask with a
-random angle and width — and, optionally, *near misses* centred on the table just outside the object. Each
-candidate is lifted to a 7-D gripper pose by :func:`grasplib.camera.rectangle_to_pose`
-(approach along the optical axis, Jiang 2011 §III) on the ideal depth, then executed (:func:`run_trial`) with a
-gripper of three boxes (palm and two prismatic fingers) held by a fixed constraint: start ``pregrasp`` back along
-the approach, move in, close with a bounded force, lift ``lift`` straight up, shake, hold; success means an object
-is still between the fingers above the table. Each candidate is tried under fresh small perturbations of its pose
-(:class:`TrialConfig`), stopping once its grade is decided (see :func:`decided`), and the success rate gives
+The candidates come from :func:`grasplib.candidates.sample_candidates` (antipodal pairs on depth edges, random
+rectangles, near misses; no simulator needed to draw them). Each candidate is lifted to a 7-D gripper pose by
+:func:`grasplib.camera.rectangle_to_pose` (approach along the optical axis, Jiang 2011 §III) on the ideal depth,
+then executed (:func:`run_gripper_trial`) with a gripper of three boxes (palm and two prismatic fingers) held by a
+fixed constraint: start ``pregrasp`` back along the approach, move in, close with a bounded force, lift ``lift``
+straight up, shake, hold; success means an object is still between the fingers above the table. Each candidate is
+tried under fresh small perturbations of its pose (:class:`GripperTrialConfig`), stopping once its grade is decided
+(see :func:`decided`), and the success rate gives
 Le 2010's grade: ``2`` Very Good (all ``max_tries`` succeed), ``1`` Good (at least ``good_successes``), ``0`` Bad;
 a candidate that failed all ``max_tries`` tries is a Cornell *negative*. A Good grade from ``max_tries`` tries is
 provisional: :meth:`Labeller.confirm` tries it ``confirm_tries`` more times and keeps it Good only if every one
@@ -25,13 +23,13 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import cv2
 import numpy as np
 
 from .. import camera as cam
-from .. import rectangles as rect
+
+# sample_candidates is not used here: notebook 01 draws the labelling's candidates as lab.sample_candidates
+from ..candidates import JAW, MAX_OPENING, CandidateConfig, sample_candidates  # noqa: F401
 from ._pybullet import p
-from .objects import MAX_OPENING
 from .render import Camera
 from .world import World
 
@@ -45,7 +43,7 @@ class GripperConfig:
 
     max_opening: float = MAX_OPENING
     finger_thickness: float = 0.01
-    jaw: float = 0.025
+    jaw: float = JAW
     finger_length: float = 0.05
     palm_thickness: float = 0.02
     palm_mass: float = 0.3
@@ -58,7 +56,7 @@ class GripperConfig:
 
 
 @dataclass(frozen=True)
-class TrialConfig:
+class GripperTrialConfig:
     """One grasp trial (durations in seconds, lengths in metres, angles in degrees) and the grading rule.
 
     ``dwell_time`` a pause at the grasp pose before closing (the constraint lags its moving target);
@@ -91,26 +89,9 @@ class TrialConfig:
     confirm_tries: int = 5
 
 
-@dataclass(frozen=True)
-class CandidateConfig:
-    """The candidate sampler (pixels unless stated). ``margin`` m added on each side of an antipodal pair;
-    ``random_width`` range (m) of random rectangles' openings; ``near_per_object`` near-miss rectangles centred
-    ``near_offset`` (m) outside the silhouette; ``min_pixels`` smallest visible object labelled."""
-
-    antipodal_per_object: int = 12
-    random_per_object: int = 8
-    antipodal_deg: float = 30.0
-    margin: float = 0.012
-    random_width: tuple[float, float] = (0.02, 0.10)
-    near_per_object: int = 0
-    near_offset: tuple[float, float] = (0.015, 0.04)
-    edge_jump: float = 0.006
-    min_pixels: int = 150
-    max_attempts: int = 200
-
-
-def grade(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> int:
-    """Le 2010's Bad / Good / Very Good (0 / 1 / 2) from ``successes`` out of ``tries`` (see :class:`TrialConfig`)."""
+def grade(successes: int, tries: int, config: GripperTrialConfig = GripperTrialConfig()) -> int:
+    """Le 2010's Bad / Good / Very Good (0 / 1 / 2) from ``successes`` out of ``tries`` (see
+    :class:`GripperTrialConfig`)."""
     if tries >= config.max_tries and successes == tries:
         return 2
     if successes >= config.good_successes:
@@ -118,12 +99,12 @@ def grade(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> in
     return 0
 
 
-def needs_confirmation(candidate: dict, config: TrialConfig = TrialConfig()) -> bool:
+def needs_confirmation(candidate: dict, config: GripperTrialConfig = GripperTrialConfig()) -> bool:
     """A provisional Good: graded 1 on exactly ``max_tries`` tries (not yet confirmed)."""
     return candidate.get("grade") == 1 and len(candidate["outcomes"]) == config.max_tries
 
 
-def decided(successes: int, tries: int, config: TrialConfig = TrialConfig()) -> bool:
+def decided(successes: int, tries: int, config: GripperTrialConfig = GripperTrialConfig()) -> bool:
     """Whether to stop trying a candidate: the tries are used up, or it can no longer reach Good *and* has
     succeeded at least once. A candidate that has never succeeded is tried ``max_tries`` times, so that a Cornell
     negative rests on ``max_tries`` failures, not two (with two, a fifth of them succeeded when re-executed)."""
@@ -238,7 +219,7 @@ class Grasp:
 
 
 def grasp_from_rectangle(params: np.ndarray, ideal_depth: np.ndarray, camera: Camera,
-                         config: TrialConfig = TrialConfig(), table_top: float = 0.0) -> Grasp:
+                         config: GripperTrialConfig = GripperTrialConfig(), table_top: float = 0.0) -> Grasp:
     """Centre-form rectangle (5,) → world-frame :class:`Grasp`: the camera-frame 7-D pose of
     :func:`grasplib.camera.rectangle_to_pose` moved ``grasp_depth`` past the surface (fingertips kept
     ``table_clearance`` above the table), then into the world with ``camera.T_world_cam``.
@@ -256,8 +237,8 @@ def grasp_from_rectangle(params: np.ndarray, ideal_depth: np.ndarray, camera: Ca
     return Grasp(position=pos + a * depth, rotation=R, opening=float(min(pose.width, g.max_opening)))
 
 
-def perturb(grasp: Grasp, rng: np.random.Generator, config: TrialConfig = TrialConfig()) -> Grasp:
-    """A small random perturbation of a grasp (see :class:`TrialConfig`); draws 4 numbers from ``rng``."""
+def perturb(grasp: Grasp, rng: np.random.Generator, config: GripperTrialConfig = GripperTrialConfig()) -> Grasp:
+    """A small random perturbation of a grasp (see :class:`GripperTrialConfig`); draws 4 numbers from ``rng``."""
     dx, dy, dz = rng.normal(0.0, [config.sigma_position, config.sigma_position, config.sigma_depth])
     da = np.radians(rng.normal(0.0, config.sigma_angle))
     R = grasp.rotation
@@ -266,8 +247,8 @@ def perturb(grasp: Grasp, rng: np.random.Generator, config: TrialConfig = TrialC
     return Grasp(grasp.position + R[:, 0] * dx + R[:, 1] * dy + R[:, 2] * dz, R2, grasp.opening)
 
 
-def run_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
-              config: TrialConfig = TrialConfig(), observer=None) -> tuple[bool, str, int]:
+def run_gripper_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
+              config: GripperTrialConfig = GripperTrialConfig(), observer=None) -> tuple[bool, str, int]:
     """Execute one grasp from the current world state: pregrasp → approach → close → lift → shake → hold.
 
     Returns ``(success, reason, held)``: ``reason`` one of :data:`REASONS`, ``held`` the index in ``objects`` of
@@ -332,120 +313,20 @@ def run_trial(world: World, gripper: Gripper, objects: list[int], grasp: Grasp,
     return True, "ok", held
 
 
+# notebook 01 replays one labelling trial by this name; it goes when that notebook calls run_gripper_trial
+run_trial = run_gripper_trial
+
+
 def _smooth(t: float) -> float:
     """Quintic ease in/out ``10t³ - 15t⁴ + 6t⁵``: zero velocity and acceleration at both ends of a motion."""
     return t * t * t * (10 - 15 * t + 6 * t * t)
 
 
-def _held(c, gripper: Gripper, objects: list[int], start_z: list[float], config: TrialConfig) -> int:
+def _held(c, gripper: Gripper, objects: list[int], start_z: list[float], config: GripperTrialConfig) -> int:
     for i, b in enumerate(objects):
         if c.getBasePositionAndOrientation(b)[0][2] - start_z[i] > config.held_height and any(gripper.touching(b)):
             return i
     return -1
-
-
-# ---------------------------------------------------------------------------------------------------- candidates
-def depth_edges(ideal_depth: np.ndarray, jump: float) -> np.ndarray:
-    """Pixels ``H×W`` bool where the ideal depth jumps by more than ``jump`` metres to a 4-neighbour."""
-    z = np.nan_to_num(ideal_depth, nan=10.0)
-    e = np.zeros(z.shape, bool)
-    dy = np.abs(np.diff(z, axis=0)) > jump
-    dx = np.abs(np.diff(z, axis=1)) > jump
-    e[1:] |= dy
-    e[:-1] |= dy
-    e[:, 1:] |= dx
-    e[:, :-1] |= dx
-    return e
-
-
-def sample_candidates(ideal_depth: np.ndarray, object_ids: np.ndarray, K: cam.Intrinsics, rng: np.random.Generator,
-                      config: CandidateConfig = CandidateConfig(),
-                      gripper: GripperConfig = GripperConfig()) -> list[dict]:
-    """Candidate rectangles covering every visible object (see the module docstring), plus optional near misses.
-
-    Returns dicts ``{"rect": [x, y, theta, w, h] (centre form, pixels / radians, rounded to 1e-3), "object": i
-    (1-based index in the scene), "source": "antipodal" | "random" | "near"}``, objects in index order.
-    """
-    edges = depth_edges(ideal_depth, config.edge_jump)
-    gy, gx = np.gradient(np.nan_to_num(ideal_depth, nan=10.0).astype(np.float64))
-    out = []
-    H, W = object_ids.shape
-    cos_tol = np.cos(np.radians(config.antipodal_deg))
-    for obj in range(1, int(object_ids.max(initial=0)) + 1):
-        mask = object_ids == obj
-        if mask.sum() < config.min_pixels:
-            continue
-        rows, cols = np.nonzero(mask)
-        z_obj = float(np.nanmedian(ideal_depth[mask]))
-        px = K.fx / z_obj  # pixels per metre at the object
-        # erode so that random centres are on the object, not on its rim
-        inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
-        irows, icols = np.nonzero(inner) if inner.any() else (rows, cols)
-        found, attempts = 0, 0
-        while found < config.antipodal_per_object and attempts < config.max_attempts:
-            attempts += 1
-            k = int(rng.integers(len(irows)))
-            c0 = np.array([icols[k], irows[k]], float)
-            theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
-            u = np.array([np.cos(theta), np.sin(theta)])
-            ends = []
-            for sgn in (-1.0, 1.0):
-                hit = None
-                for t in range(1, 400):
-                    q = c0 + sgn * u * t
-                    xi, yi = int(round(q[0])), int(round(q[1]))
-                    if not (0 <= xi < W and 0 <= yi < H):
-                        break
-                    if edges[yi, xi] or not mask[yi, xi]:
-                        hit = (q, xi, yi)
-                        break
-                if hit is None:
-                    break
-                ends.append(hit)
-            if len(ends) < 2:
-                continue
-            ok = True
-            for _q, xi, yi in ends:
-                g = np.array([gx[yi, xi], gy[yi, xi]])
-                ng = np.linalg.norm(g)
-                if ng == 0 or abs(g @ u) / ng < cos_tol:
-                    ok = False
-            if not ok:
-                continue
-            (qa, *_), (qb, *_) = ends
-            centre = (qa + qb) / 2
-            w = float(np.linalg.norm(qb - qa)) + 2 * config.margin * px
-            if w > (gripper.max_opening + 2 * config.margin) * px:
-                continue
-            out.append(_cand(centre, theta, w, gripper.jaw * px, obj, "antipodal"))
-            found += 1
-        for _ in range(config.random_per_object):
-            k = int(rng.integers(len(irows)))
-            theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
-            w = float(rng.uniform(*config.random_width)) * px
-            out.append(_cand(np.array([icols[k], irows[k]], float), theta, w, gripper.jaw * px, obj, "random"))
-        if config.near_per_object:
-            # near misses: centred on the table just outside the silhouette (the kind of rectangle a detector
-            # gets wrong by a few centimetres), pushed out from the mask's centroid through a boundary pixel
-            boundary = mask & ~cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
-            brows, bcols = np.nonzero(boundary)
-            centroid = np.array([cols.mean(), rows.mean()])
-            for _ in range(config.near_per_object):
-                k = int(rng.integers(len(brows)))
-                b = np.array([bcols[k], brows[k]], float)
-                d = b - centroid
-                d = d / (np.linalg.norm(d) or 1.0)
-                centre = b + d * float(rng.uniform(*config.near_offset)) * px
-                theta = float(rng.uniform(-np.pi / 2, np.pi / 2))
-                w = float(rng.uniform(*config.random_width)) * px
-                out.append(_cand(centre, theta, w, gripper.jaw * px, obj, "near"))
-    return out
-
-
-def _cand(centre, theta, w, h, obj, source) -> dict:
-    r = [round(float(centre[0]), 3), round(float(centre[1]), 3), round(float(rect.wrap_angle(theta)), 4),
-         round(float(w), 3), round(float(h), 3)]
-    return {"rect": r, "object": int(obj), "source": source}
 
 
 # ------------------------------------------------------------------------------------------------------ labelling
@@ -454,7 +335,7 @@ class Labeller:
     every trial."""
 
     def __init__(self, world: World, bodies: list[int], camera: Camera, ideal_depth: np.ndarray,
-                 trial: TrialConfig = TrialConfig(), gripper: GripperConfig = GripperConfig()):
+                 trial: GripperTrialConfig = GripperTrialConfig(), gripper: GripperConfig = GripperConfig()):
         self.world, self.bodies, self.camera, self.ideal_depth = world, bodies, camera, ideal_depth
         self.trial = trial
         self.gripper = Gripper(world, gripper)
@@ -492,7 +373,7 @@ class Labeller:
         """One perturbed try of ``base`` from the saved world state, appended to ``out``'s outcome lists."""
         g = perturb(base, rng, self.trial)
         self.world.client.restoreState(self.state)
-        ok, why, h = run_trial(self.world, self.gripper, self.bodies, g, self.trial)
+        ok, why, h = run_gripper_trial(self.world, self.gripper, self.bodies, g, self.trial)
         self.trials_run += 1
         out["outcomes"].append(int(ok))
         out["reasons"].append(REASONS.index(why))
@@ -522,4 +403,5 @@ class Labeller:
 
 def config_dict() -> dict:
     """The default trial, gripper and candidate parameters (stored beside every labelled scene)."""
-    return {"trial": asdict(TrialConfig()), "gripper": asdict(GripperConfig()), "candidates": asdict(CandidateConfig())}
+    return {"trial": asdict(GripperTrialConfig()), "gripper": asdict(GripperConfig()),
+            "candidates": asdict(CandidateConfig())}

@@ -22,9 +22,10 @@ import numpy as np
 import pybullet_data
 
 from .. import paths
+from ..candidates import MAX_OPENING
+from ..files import atomic_write
 from ._pybullet import p
 
-MAX_OPENING = 0.08  # m, the parallel gripper's largest opening (issue #3)
 CATALOGUE_PATH = paths.DATA / "sim" / "catalogue.json"
 CATALOGUE_SEED = 20110509  # ICRA 2011, Jiang et al.
 # Categories whose every object is test-only ("novel objects", Jiang §VII-A); other categories hold out a share.
@@ -314,12 +315,8 @@ def _extent(q: Part) -> np.ndarray:
 
 def write_catalogue(specs: list[ObjectSpec], path: Path = CATALOGUE_PATH) -> Path:
     """Write the catalogue as JSON (sorted keys, one object per line) atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
     lines = [json.dumps(s.to_dict(), sort_keys=True) for s in specs]
-    tmp.write_text("[\n" + ",\n".join(lines) + "\n]\n")
-    tmp.replace(path)
-    return path
+    return atomic_write(path, "[\n" + ",\n".join(lines) + "\n]\n")
 
 
 def load_catalogue(path: Path = CATALOGUE_PATH) -> list[ObjectSpec]:

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import paths
 from ..camera import Intrinsics
+from ..files import atomic_write
 from ..frame import Frame
 from . import objects as objs
 from .render import KINECT_FOCAL, Camera, Lighting, SensorModel, look_at, render
@@ -136,10 +137,10 @@ def _texture_file(background: dict):
     key = hashlib.sha1(repr(sorted(background.items())).encode()).hexdigest()[:16]
     path = TEXTURE_CACHE / f"{background['kind']}_{key}.png"
     if not path.is_file():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.stem + f".{np.random.default_rng().integers(1 << 30)}.tmp.png")
-        cv2.imwrite(str(tmp), texture_image(background)[..., ::-1])
-        tmp.replace(path)
+        ok, png = cv2.imencode(".png", texture_image(background)[..., ::-1])
+        if not ok:
+            raise RuntimeError(f"could not encode the table texture {paths.relative(path)} as PNG")
+        atomic_write(path, png.tobytes())
     return path
 
 

@@ -1,0 +1,199 @@
+"""Executing a robot trial on a built scene (Jiang 2011 §VII-B): the detector's candidate → the TCP pose and
+its clearance → IK (Zhang 2019 §3.4) → pregrasp, straight approach, close, lift, hold → the outcome.
+
+:func:`execute` moves the robot for one candidate; :func:`trial_on` runs the detector first and makes the
+:class:`~grasplib.sim.trial_config.TrialOutcome`. A trial never raises for a physical outcome: every failure is
+one of :data:`~grasplib.sim.trial_config.FAILURES`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from .. import metrics
+from .. import rectangles as rect
+from ..camera import DepthMissingError
+from ..detectors import Detections, create
+from . import ik as ikmod
+from .grasp_pose import candidate_pose, clear_pose, first_clear, flip, grasp_pose_world, openings
+from .motion import Blowup, TrialRun, approach_poses, lifted, solve_path
+from .trial_config import RobotTrialConfig, Setup, TrialOutcome
+from .trial_scene import Scene
+
+
+def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: ikmod.Kinematics,
+            observer: Callable[[str, float], None] | None = None) -> dict:
+    """Run the robot part of a trial on a built scene for one candidate (``candidate``: a one-candidate
+    :class:`~grasplib.detectors.Detections`, e.g. ``detections[k]``): its own gripper pose when the detector gave
+    one, else the pose of its rectangle (:func:`grasplib.sim.grasp_pose.grasp_pose_world`), then pregrasp
+    (``pregrasp`` back along that pose's approach) → straight approach → close → lift → hold.
+
+    Returns a dict with ``reached``, ``grasped``, ``held``, ``failure``, ``detail``, ``target`` (body id or -1),
+    ``width``, ``opening``, ``ik_iterations``, ``sim_time``, ``approach`` (the unit approach of the TCP pose gone
+    for, world; empty if none) and ``given_pose``.
+    """
+    pose = candidate_pose(candidate, 0)
+    out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
+               opening=0.0, ik_iterations=0, sim_time=0.0, approach=(), given_pose=pose is not None)
+    frame = scene.frame
+    params = rect.corners_to_centre(candidate.corners[0])[0]
+    # the object the rectangle's centre falls on (for the hold check and the per-object table)
+    u, v = int(round(params[0])), int(round(params[1]))
+    h, w = frame.shape
+    if 0 <= v < h and 0 <= u < w and frame.object_ids[v, u] > 0:
+        out["target"] = scene.bodies[frame.object_ids[v, u] - 1]
+    run = TrialRun(scene.world, scene.robot, kin, config, list(scene.bodies), observer)
+    try:
+        try:
+            T_grasp, width = grasp_pose_world(frame, params, scene.camera, config, pose)
+        except DepthMissingError as e:
+            out.update(failure="no_depth", detail=str(e))
+            return out
+        out["width"] = width
+        # choose the half turn of the grasp that is clear and that the wrist reaches with the smaller joint-7
+        # rotation
+        n_app = max(1, int(round(config.pregrasp / config.approach_step)))
+        best, last, blocked = None, None, []
+        for T in (T_grasp, flip(T_grasp)):
+            opening = openings(width, scene.robot.config.max_opening, config)[0]  # the widest allowed
+            if config.clearance:
+                T, opening, why = clear_pose(scene, T, width, config, kin, table=pose is not None)
+                if T is None:
+                    blocked.append(why)
+                    continue
+            r = ikmod.solve(kin, T, scene.robot.joint_positions(), config.ik_method)
+            out["ik_iterations"] += r.iterations
+            if r.success and (best is None or abs(r.q[6] - scene.robot.config.rest[6]) <
+                              abs(best[1].q[6] - scene.robot.config.rest[6])):
+                best = (T, r, opening)
+            elif best is None and not r.success:
+                last = r
+        if best is None:
+            if last is None:
+                out.update(failure="no_clearance", detail=blocked[0])
+                return out
+            kind = "unreachable" if last.failure_kind == "unreachable" else "ik_failure"
+            out.update(failure=kind, detail=f"grasp pose: {last.reason}")
+            return out
+        T_grasp, r_grasp, opening = best
+        out["opening"] = opening
+        out["approach"] = tuple(float(v) for v in T_grasp[:3, 2])
+        poses = approach_poses(T_grasp, config, n_app)
+        qs_rev, fail, detail, its = solve_path(run, poses[::-1], r_grasp.q)  # from the grasp back out
+        out["ik_iterations"] += its
+        if fail:
+            out.update(failure=fail, detail=f"approach path: {detail}")
+            return out
+        qs = qs_rev[::-1]
+        # 1. to the pregrasp, gripper open
+        run.stage = "pregrasp"
+        scene.robot.command_gripper(opening)
+        res = run.move(qs[0], watch=run.bodies)
+        # 2. straight approach along the approach vector, a guarded move: where something the robot does not
+        # watch stops it (the table under a tilted pad's edge), or it touches an object (stop_on_contact), the
+        # approach ends there and the reach check below decides whether that is close enough to the grasp
+        touched = ""
+        if not res:
+            run.stage = "approach"
+            for q in qs[1:]:
+                res = run.move(q, watch=run.bodies, speed=0.25)
+                touched = res if config.stop_on_contact and res.startswith("collision") else ""
+                if touched or res.startswith("timeout"):
+                    res = ""
+                    break
+                if res:
+                    break
+        if res:
+            out.update(failure="collision_on_approach" if res.startswith("collision") else "timeout",
+                       detail=f"{run.stage}: {res}")
+            return out
+        T_now = scene.robot.tcp_pose()
+        pe = float(np.linalg.norm(T_now[:3, 3] - T_grasp[:3, 3]))
+        oe = float(np.linalg.norm(ikmod.rotation_error(T_grasp[:3, :3], T_now[:3, :3])))
+        if pe > config.reach_position_tol or oe > config.reach_orientation_tol:
+            missed = f"grasp pose missed by {pe * 1000:.1f} mm, {np.degrees(oe):.1f} deg"
+            out.update(failure="collision_on_approach" if touched else "timeout",
+                       detail=f"approach: {touched}, {missed}" if touched else missed)
+            return out
+        out["reached"] = True
+        # 3. close
+        run.stage = "close"
+        scene.robot.command_gripper(0.0)
+        run.hold_steps(config.close_time)
+        # 4. lift 20 cm straight up
+        run.stage = "lift"
+        target = out["target"]
+        z0 = {b: scene.world.client.getBasePositionAndOrientation(b)[0][2] for b in run.bodies}
+        lift_poses = []
+        n_lift = max(1, int(round(config.lift / config.approach_step)))
+        for k in range(1, n_lift + 1):
+            T = T_grasp.copy()
+            T[2, 3] += config.lift * k / n_lift
+            lift_poses.append(T)
+        qs_lift, fail, detail, its = solve_path(run, lift_poses, scene.robot.joint_positions())
+        out["ik_iterations"] += its
+        if fail:
+            out.update(failure=fail, detail=f"lift path: {detail}")
+            return out
+        for q in qs_lift:
+            res = run.move(q, speed=0.25)
+            if res:
+                break
+        # 5. hold
+        run.stage = "hold"
+        now_lifted = lifted(scene.world.client, run.bodies, z0, config)
+        opening = scene.robot.finger_opening()
+        if now_lifted and target not in now_lifted:
+            target = now_lifted[0]  # the grasp took a neighbour: judge what is in the hand
+        out["target"] = target
+        if not now_lifted:
+            out.update(failure="missed" if opening < config.min_opening else "slipped",
+                       detail=f"nothing rose with the gripper (finger opening {opening * 1000:.1f} mm)")
+            return out
+        out["grasped"] = True
+        for _ in range(int(round(config.hold / scene.world.dt / config.check_every))):
+            for _ in range(config.check_every):
+                run.step()
+            if target not in lifted(scene.world.client, [target], z0, config):
+                out.update(failure="slipped", detail=f"dropped after {run.steps * scene.world.dt:.1f} s")
+                return out
+        out["held"] = True
+        return out
+    except Blowup as e:
+        out.update(failure="physics_blowup", detail=str(e))
+        return out
+    finally:
+        out["sim_time"] = run.steps * scene.world.dt
+        if observer is not None:
+            observer("end", run.steps * scene.world.dt)
+
+
+def trial_on(scene: Scene, method: str, setup: Setup, detector, kin: ikmod.Kinematics,
+             observer: Callable[[Scene, str, float], None] | None) -> tuple[TrialOutcome, int]:
+    """A trial on a built scene: ``detector`` (else ``create(method)``) on its frame → the first clear candidate
+    (:func:`grasplib.sim.grasp_pose.first_clear`, when ``setup.trial.clearance``) → :func:`execute`. Returns the
+    outcome and the body id the grasp went to (-1 if none)."""
+    det = create(method) if detector is None else detector
+    dets = det.detect(scene.frame)
+    common = dict(seed=scene.seed, method=method, objects=tuple(o.name for o in scene.objects),
+                  categories=tuple(o.category for o in scene.objects))
+    if len(dets) == 0:
+        return TrialOutcome(**common, prediction_correct=None, reached=False, grasped=False, held=False,
+                            failure="no_detection", detail="the detector returned no rectangle", target="",
+                            width=0.0, ik_iterations=0, sim_time=0.0), -1
+    rank = first_clear(scene, dets, setup.trial, kin) if setup.trial.clearance else 0
+    best = dets[rank]
+    # a labelled scene without positives (an object wider than the gripper): no prediction can be correct
+    correct = (bool(metrics.rectangle_metric(best.corners[0], scene.frame.positives))
+               if scene.frame.meta["labelled"] else None)
+    obs = None if observer is None else (lambda stage, t: observer(scene, stage, t))
+    r = execute(scene, best, setup.trial, kin, obs)
+    target = r["target"]
+    return TrialOutcome(**common, prediction_correct=correct, reached=r["reached"], grasped=r["grasped"],
+                        held=r["held"], failure=r["failure"], detail=r["detail"],
+                        target=scene.objects[scene.bodies.index(target)].name if target in scene.bodies else "",
+                        width=float(r["width"]), ik_iterations=int(r["ik_iterations"]),
+                        sim_time=float(r["sim_time"]), rank=rank, opening=float(r["opening"]),
+                        approach=r["approach"], given_pose=r["given_pose"]), target

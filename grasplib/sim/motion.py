@@ -1,0 +1,128 @@
+"""How a robot trial moves the arm: stepping the simulation (watching for divergence), joint-space moves guarded
+by contacts, the straight Cartesian approach from the pregrasp, IK along a path, and the lifted-object check.
+
+A :class:`TrialRun` holds one trial's moving state; the arm is driven by its position motors while the simulation
+is stepped, and nothing sleeps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import ik as ikmod
+from .robot import Panda
+from .trial_config import RobotTrialConfig
+from .world import World
+
+
+class Blowup(Exception):
+    """The simulation diverged (raised inside the harness, turned into a ``physics_blowup`` outcome)."""
+
+
+@dataclass
+class TrialRun:
+    """The state of one trial while it runs: world, robot, kinematics, the scene's bodies, and the observer."""
+
+    world: World
+    robot: Panda
+    kin: ikmod.Kinematics
+    config: RobotTrialConfig
+    bodies: list[int]
+    observer: Callable[[str, float], None] | None = None
+    steps: int = 0
+    stage: str = "setup"
+
+    @property
+    def client(self):
+        return self.world.client
+
+    def step(self) -> None:
+        self.client.stepSimulation()
+        self.steps += 1
+        if self.steps % self.config.check_every == 0:
+            self._check_blowup()
+            if self.observer is not None:
+                self.observer(self.stage, self.steps * self.world.dt)
+
+    def _check_blowup(self) -> None:
+        for b in self.bodies:
+            lin, ang = self.client.getBaseVelocity(b)
+            pos, _ = self.client.getBasePositionAndOrientation(b)
+            v = np.concatenate([lin, ang, pos])
+            if not np.all(np.isfinite(v)) or np.linalg.norm(lin) > self.config.blowup_speed or \
+                    np.linalg.norm(pos) > 10.0:
+                raise Blowup(f"body {b} diverged: speed {np.linalg.norm(lin):.1f} m/s at {np.round(pos, 2)}")
+
+    def object_contact(self, bodies: list[int]) -> tuple[int, float]:
+        """The body among ``bodies`` touched by the robot with the largest normal force (N), or ``(-1, 0)``."""
+        best, force = -1, 0.0
+        for b in bodies:
+            for c in self.client.getContactPoints(bodyA=self.robot.body, bodyB=b):
+                if c[9] > force:
+                    best, force = b, float(c[9])
+        return best, force
+
+    def move(self, q_goal: np.ndarray, watch: list[int] | None = None, speed: float | None = None) -> str:
+        """Drive the arm to ``q_goal`` (7,) rad along a joint-space line at ``speed`` × the velocity limits,
+        stepping the simulation. Returns ``""``, ``"collision: …"`` (a robot contact above the force threshold
+        with a body of ``watch``) or ``"timeout: …"``."""
+        q0 = self.robot.joint_positions()
+        speed = self.robot.config.speed_scale if speed is None else speed
+        dt = self.world.dt
+        duration = float(np.max(np.abs(q_goal - q0) / (self.robot.max_velocity * speed)))
+        n = max(1, int(np.ceil(duration / dt)))
+        for k in range(1, n + 1):
+            self.robot.command_arm(q0 + (q_goal - q0) * k / n)
+            self.step()
+            if watch:
+                b, f = self.object_contact(watch)
+                if f > self.config.contact_force:
+                    return f"collision: robot touched body {b} with {f:.1f} N"
+        for _ in range(int(self.config.move_timeout / dt)):
+            if np.max(np.abs(self.robot.joint_positions() - q_goal)) < 2e-3:
+                return ""
+            self.step()
+            if watch:
+                b, f = self.object_contact(watch)
+                if f > self.config.contact_force:
+                    return f"collision: robot touched body {b} with {f:.1f} N"
+        err = float(np.max(np.abs(self.robot.joint_positions() - q_goal)))
+        return f"timeout: joint error {err:.3f} rad after {self.config.move_timeout} s"
+
+    def hold_steps(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.world.dt))):
+            self.step()
+
+
+def approach_poses(T_grasp: np.ndarray, config: RobotTrialConfig, n_approach: int) -> list[np.ndarray]:
+    """TCP poses from the pregrasp (``config.pregrasp`` back along the approach) to the grasp, ``n_approach`` + 1
+    of them evenly spaced on the straight line."""
+    a = T_grasp[:3, 2]
+    out = []
+    for k in range(n_approach + 1):
+        T = T_grasp.copy()
+        T[:3, 3] = T_grasp[:3, 3] - a * config.pregrasp * (1 - k / n_approach)
+        out.append(T)
+    return out
+
+
+def solve_path(run: TrialRun, poses: list[np.ndarray], q0: np.ndarray) -> tuple[list[np.ndarray], str, str, int]:
+    """IK for a sequence of poses, each warm-started from the last. Returns ``(qs, failure, detail, iterations)``."""
+    qs, q, total = [], q0, 0
+    for T in poses:
+        r = ikmod.solve(run.kin, T, q, run.config.ik_method)
+        total += r.iterations
+        if not r.success:
+            return qs, ("unreachable" if r.failure_kind == "unreachable" else "ik_failure"), r.reason, total
+        q = r.q
+        qs.append(q)
+    return qs, "", "", total
+
+
+def lifted(client, bodies: list[int], z0: dict, config: RobotTrialConfig) -> list[int]:
+    """Bodies risen at least ``held_fraction × lift`` above their height ``z0[body]`` (m) before the lift."""
+    return [b for b in bodies
+            if client.getBasePositionAndOrientation(b)[0][2] - z0[b] >= config.held_fraction * config.lift]

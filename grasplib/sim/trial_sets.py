@@ -1,0 +1,67 @@
+"""The scene lists of the robot-trial experiments: the single-object trials on the primitives, and the
+novel-object trials on the simulated catalogue's test objects (the dataset's labelled scenes first, then fresh
+drops). Every scene's seed comes from the experiment's by :func:`~grasplib.sim.trial_specs.trial_seed`.
+"""
+
+from __future__ import annotations
+
+from .primitives import Primitive, TableSpec
+from .trial_specs import CatalogueScene, DatasetScene, trial_seed
+
+
+def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) -> list[TableSpec]:
+    """``trials`` scenes per object, each with its own seed derived from ``seed`` (:func:`trial_seed`; object-major
+    order)."""
+    return [TableSpec((q,), seed=trial_seed(seed, k, i)) for i, q in enumerate(objects) for k in range(trials)]
+
+
+
+def novel_object_specs(trials: int, seed: int, split: str = "test",
+                       use_dataset: bool = True) -> list[DatasetScene | CatalogueScene]:
+    """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects);
+    categories in sorted order. Each category takes the labelled dataset scenes of that split that exist (sorted by
+    name) first, then fresh :class:`CatalogueScene` drops of the category's objects (cycling through them) to reach
+    ``trials``."""
+    from .objects import load_catalogue
+
+    by_cat: dict[str, list[str]] = {}
+    for o in load_catalogue():
+        if o.split == split:
+            by_cat.setdefault(o.category, []).append(o.id)
+    labelled: dict[str, list[str]] = {}
+    if use_dataset:
+        for cat, name, positives in dataset_single_scenes(split):
+            if positives > 0:
+                labelled.setdefault(cat, []).append(name)
+    out: list[DatasetScene | CatalogueScene] = []
+    for i, (cat, ids) in enumerate(sorted(by_cat.items())):
+        names_ = labelled.get(cat, [])[:trials]
+        out += [DatasetScene(n, seed=trial_seed(seed, k, i)) for k, n in enumerate(names_)]
+        out += [CatalogueScene((ids[k % len(ids)],), seed=trial_seed(seed, k, i)) for k in range(len(names_), trials)]
+    return out
+
+
+def dataset_single_scenes(split: str) -> list[tuple[str, str, int]]:
+    """``(category, name, positives)`` of every single-object scene of ``split`` the dataset build made, in name
+    order (positives: physics-verified rectangles of grade ≥ 1)."""
+    from . import dataset as ds
+
+    out = []
+    for f in sorted((ds.DEFAULT_OUT / "scenes").glob("single_*.json.gz")):
+        r = ds.decode(f)
+        if r["split"] == split and len(r["objects"]) == 1:
+            out.append((r["objects"][0]["category"], r["name"], int(r.get("positives", 0))))
+    return out
+
+
+def dataset_graspable_share(split: str = "test") -> dict[str, tuple[int, int]]:
+    """Per category of ``split``: ``(scenes, graspable)``, the single-object scenes the dataset build made and how
+    many of them have at least one physics-verified grasp. The drops of :func:`novel_object_specs` are new scenes
+    of the same objects, so this share estimates how many of them can be grasped at all (by the labeller's free
+    gripper and its candidates: an estimate, not a bound on the arm)."""
+    out: dict[str, list[int]] = {}
+    for cat, _, positives in dataset_single_scenes(split):
+        n = out.setdefault(cat, [0, 0])
+        n[0] += 1
+        n[1] += positives > 0
+    return {cat: (n[0], n[1]) for cat, n in sorted(out.items())}
