@@ -10,8 +10,10 @@ table can say how each frame was segmented. The sources, in the order :func:`seg
 ``"object-ids"``
     The frame's per-pixel object ids (``frame.object_ids > 0``), when it has them and no background depth.
 ``"plane+colour"``
-    Depth and an RGB background image (the real Cornell images of ``01/``): the support surface fitted to the
-    depth (below) with the colour difference to the background image admitting lower object pixels.
+    Depth and an RGB background image (the real Cornell images of ``01/``): the pixels of either source below —
+    high enough above the support surface, or different enough from the background image — inside both
+    sources' support regions. The colour finds what is too flat or too dark for the depth, the depth what is as
+    white as the table.
 ``"plane"``
     Depth only: the support surface fitted to the depth; object pixels stand more than ``object_height_m`` above
     it on the camera's side, inside the support's image region.
@@ -21,32 +23,37 @@ table can say how each frame was segmented. The sources, in the order :func:`seg
 
 The support surface (:func:`support_height`). The depth is converted to the optical-axis kind
 (``frame.depth_as("z")``: the shared Cornell ``d.tiff`` files hold the range) and deprojected through
-:mod:`grasplib.camera`. A plane is found by RANSAC (:func:`fit_plane_ransac`, inlier band
-``ransac_inlier_m``), oriented so that the camera is on its positive side; then, because the deprojected Cornell
-table is not flat to the sensor's noise (it bows by a few centimetres across the image — the release gives no
-intrinsics and its point clouds are not in the optical frame), the height above that plane is corrected by a
-robust least-squares polynomial of degree ``surface_degree`` in the pixel coordinates, refitted on the pixels
-within ``surface_inlier_m`` of it (:func:`fit_surface`). The support's image region is the largest connected
-set of pixels within ``surface_inlier_m`` of the surface, with its holes filled: an object on the table is a hole
-in it, while the wall behind the table, which also stands above the plane, lies outside it. An object that
-touches the region's outer boundary in the image (one overhanging the table's far edge) is therefore missed.
+:mod:`grasplib.camera`. A plane is found by RANSAC (:func:`fit_plane_ransac`, inlier band ``ransac_inlier_m``),
+refined by least squares and oriented so that the camera is on its positive side. The deprojected Cornell table is
+not flat to the sensor's noise — it bows by centimetres across the image (the release gives no intrinsics and its
+point clouds are not in the optical frame) — so the height above the plane is corrected by a robust least-squares
+polynomial of degree ``surface_degree`` in the pixel coordinates, refitted on the pixels within
+``surface_inlier_m`` of it (:func:`fit_surface`). The support's image region is the convex hull of the largest
+connected set of pixels within ``surface_inlier_m`` of the surface (the table top: the wall behind it, which also
+stands above the plane, and the floor below lie outside), shrunk by ``support_margin_px``. Object pixels are those
+whose height, smoothed by a ``height_smoothing_px`` box filter, lies between ``object_height_m`` and
+``max_height_m``; components lying along the region's edge (median distance to it under ``edge_band_px``), where the
+table's edge bends away from the fitted surface, are dropped. An object overhanging the table's edge in the image
+is therefore clipped or missed.
 
 Colour background subtraction (:func:`colour_difference`). Both images are blurred (``colour_blur`` px Gaussian),
 the background is scaled per channel by the ratio of the two images' medians (the release's exposures differ by a
 few per cent), and a pixel's difference is its largest absolute channel difference (0–255). Object pixels differ
-by more than ``colour_threshold``. The support region of an RGB-only frame is the largest connected set of
-background pixels brighter than the background's Otsu threshold (the white table and the board behind it), closed
-and hole-filled, so that people and boxes moving beside the table between the two shots are not objects.
+by more than ``colour_threshold``. The support region seen in the background image
+(:func:`support_region_from_background`) is the largest connected set of pixels brighter than its Otsu threshold
+(the white table and the board behind it), closed and hole-filled, so that people and boxes moving beside the table
+between the two shots are not objects.
 
 Every mask is cleaned by a 3×3 morphological opening (except object ids) and loses its connected components
 smaller than ``min_pixels``.
 
-Thresholds (:class:`SegmentationConfig`) are physical or noise bounds, chosen from label-free statistics of the
-shared Cornell images and checked by eye on overlays, never against a grasp metric: the surface residual of the
-table pixels has a spread of a few millimetres (``object_height_m`` = 10 mm clears its tail, ``colour_height_m``
-= 4 mm is about one spread, enough to drop shadows, which lie on the table); the background difference of empty
-table pixels stays below about 30 even in folder ``10/``'s uneven lighting, while dark or coloured objects differ
-by well over 60 (``colour_threshold`` = 40). ``background_depth_m`` (6 mm) is the simulated renders' threshold.
+How the thresholds (:class:`SegmentationConfig`) were chosen: from the noise of the empty table and of the
+background difference, and by eye on overlays of the shared images ``0100``–``0148`` and ``1000``–``1034`` — which
+are also the images the baselines are evaluated on (they learn nothing, so every image is a test image) — never by
+a grasp metric. ``object_height_m`` (8 mm) lies just above the spread of the smoothed height on the empty
+table, away from the objects (a degree-4 surface leaves a narrower spread there than degree 2); ``colour_threshold``
+(40) lies above the background difference of the empty table, even under folder ``10/``'s uneven lighting, and well
+below that of the objects. ``background_depth_m`` (6 mm) is the simulated renders' threshold, unchanged.
 """
 
 from __future__ import annotations
@@ -190,6 +197,7 @@ def segment(frame: Frame, method: str = "auto", config: SegmentationConfig = DEF
         mask = (smooth > config.object_height_m) & (smooth < config.max_height_m)
         if source == "plane+colour":
             mask |= colour_difference(frame.rgb, frame.background.rgb, config.colour_blur) > config.colour_threshold
+            region = region & support_region_from_background(frame.background.rgb)
         mask = drop_along_edge(_open(region & mask), region, config.edge_band_px)
     return Segmentation(drop_small(mask, config.min_pixels), source, detail)
 

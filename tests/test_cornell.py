@@ -463,6 +463,49 @@ def test_inconsistent_index_is_an_error(tmp_path):
         cornell.read_index(tmp_path)
 
 
+@pytest.mark.parametrize("text, line, what", [
+    ("pcd0100r.png pcdb_0013r.png\npcd0101r.png\n", 2, "expected 'pcdNNNNr.png pcdb_XXXXr.png'"),
+    ("pcd0100r.png pcdb_0013r.png\npcd0100r.png pcdb_0012r.png\n", 2, "line 1 gave it pcdb_0013"),
+    ("\npcd0100.png pcdb_0013r.png\n", 2, "expected"),
+])
+def test_malformed_background_mapping_names_file_and_line(tmp_path, text, line, what):
+    (tmp_path / "backgroundMapping.txt").write_text(text)
+    with pytest.raises(CornellFormatError, match=f"backgroundMapping.txt line {line}: .*{what}"):
+        cornell.read_index(tmp_path)
+
+
+def test_background_image_attached_when_mapped_and_present_and_none_when_missing(tmp_path):
+    for p in sorted((ROOT / "10").glob("pcd100[01]*")):
+        (tmp_path / p.name).symlink_to(p)
+    (tmp_path / "backgroundMapping.txt").write_text("pcd1000r.png pcdb_0012r.png\npcd1001r.png pcdb_0099r.png\n")
+    (tmp_path / "backgrounds").mkdir()
+    (tmp_path / "backgrounds" / "pcdb0012r.png").symlink_to(ROOT / "backgrounds" / "pcdb0012r.png")
+    f = cornell.read_frame(tmp_path, 1000)
+    assert f.background is not None and f.background.depth is None  # the release has RGB backgrounds only
+    assert f.background.meta["source"] == "backgrounds/pcdb0012r.png" and f.meta["background_found"]
+    g = cornell.read_frame(tmp_path, 1001)  # mapped, but pcdb0099r.png does not exist: no background
+    assert g.background is None and g.meta["background"] == "pcdb_0099" and g.meta["background_found"] is False
+    assert cornell.read_frame(ROOT, 1000).meta["background"] == "pcdb_0012"
+
+
+def test_a_background_depth_is_written_and_read_back(tmp_path):
+    """The release has no background depth; a frame that has one (a simulated render) keeps it through the
+    layout, beside its RGB as pcdbXXXXd.tiff, with its kind."""
+    rng = np.random.default_rng(4)
+    f = _frame_with(rng, True, KINECT_V1)
+    f.background.depth = (0.9 + 0.01 * rng.random((480, 640))).astype(np.float32)
+    cornell.write_frame(tmp_path, f, 7)
+    cornell.write_index(tmp_path, [(7, 3, "Mug", "pcdb_0099")])
+    assert (tmp_path / "backgrounds" / "pcdb0099d.tiff").is_file()
+    g = cornell.read_frame(tmp_path, 7)
+    assert np.array_equal(g.background.depth, f.background.depth) and g.background.depth_kind == "z"
+    assert g.background.meta["depth_source"] == "backgrounds/pcdb0099d.tiff"
+    f.background.depth = None  # rewritten without: the stale depth goes
+    cornell.write_frame(tmp_path, f, 7)
+    assert not (tmp_path / "backgrounds" / "pcdb0099d.tiff").exists()
+    assert cornell.read_frame(tmp_path, 7).background.depth is None
+
+
 # --------------------------------------------------------------------------------------------- property tests
 
 _SETTINGS = settings(

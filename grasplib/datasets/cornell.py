@@ -10,6 +10,7 @@ Layout of a root (the official release, and what :func:`write_frame` produces)::
     ROOT/NN/pcdNNNN.txt       optional point cloud, PCD v0.7 ascii ``x y z rgb index`` in millimetres
     ROOT/NN/pcdNNNNd.tiff     optional depth, float32 metres (not an original file: derived by later work)
     ROOT/backgrounds/pcdbXXXXr.png   empty-scene RGB images
+    ROOT/backgrounds/pcdbXXXXd.tiff  optional empty-scene depth (not in the release; a simulated export has it)
     ROOT/z.txt                ``image_id object_id object_name background``, one line per labelled rectangle
     ROOT/backgroundMapping.txt  ``pcdNNNNr.png pcdb_XXXXr.png``, one line per image
 
@@ -59,6 +60,7 @@ from .cornell_common import (  # noqa: F401 — IMAGE_SHAPE, Skipped: part of th
     _relative,
     _stem,
     _text_lines,
+    background_depth_path,
 )
 
 # The point-cloud parser and the writer live in their own modules; this module is the one entry point to the layout.
@@ -214,6 +216,7 @@ def read_index(root: Path | str) -> dict[int, IndexEntry]:
                     f"{z} line {no}: image {t[0]} was listed before as {old}, now as {e}"
                 )
     bm = root / "backgroundMapping.txt"
+    mapped: dict[int, tuple[int, str]] = {}  # image id → (line, background) of backgroundMapping.txt
     if bm.exists():
         for no, line in enumerate(_text_lines(_read_bytes(bm), bm), start=1):
             t = line.split()
@@ -225,6 +228,12 @@ def read_index(root: Path | str) -> dict[int, IndexEntry]:
                     f"{bm} line {no}: expected 'pcdNNNNr.png pcdb_XXXXr.png', got {line.strip()!r}"
                 )
             image_id, background = int(m.group(1)), t[1][: -len("r.png")]
+            first = mapped.setdefault(image_id, (no, background))
+            if first[1] != background:
+                raise CornellFormatError(
+                    f"{bm} line {no}: image {image_id:04d} has background {background}, line {first[0]} "
+                    f"gave it {first[1]}"
+                )
             old = entries.get(image_id, IndexEntry(None, None, None))
             if old.background not in (None, background):
                 raise CornellFormatError(
@@ -274,8 +283,11 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
     cloud ``pcdNNNN.txt`` (optical-axis depth, ``"z"``: :func:`point_cloud_camera`), else ``None``.
     ``K`` fitted to the point cloud when there is one, else the nominal Kinect v1 intrinsics
     (:data:`camera.KINECT_V1`). ``positives`` / ``negatives`` from ``cpos.txt`` / ``cneg.txt`` (an absent file
-    means none; it is listed in ``meta["missing"]``). ``background`` the empty-scene Frame (RGB only) named by
-    ``index`` (default :func:`read_index` of ``root``) when its image exists.
+    means none; it is listed in ``meta["missing"]``). ``background`` the empty-scene Frame named by ``index``
+    (default :func:`read_index` of ``root``: ``z.txt`` and ``backgroundMapping.txt``) when its image exists — RGB
+    only for the release, with depth when a ``pcdbXXXXd.tiff`` lies beside it (:func:`write_background`); a
+    named background whose image is absent means no background (``meta["background_found"]`` False), one of
+    another size than the image is a :class:`CornellFormatError`.
 
     ``meta``: ``image_id``, ``object_id``, ``object_name``, ``background`` (name or None), ``sources`` (file
     role → path relative to ``root``, None if absent), ``skipped`` (``(file, line, reason)`` with relative
@@ -326,12 +338,20 @@ def read_frame(root: Path | str, image_id: int, index: dict[int, IndexEntry] | N
     if entry.background is not None:
         for p in _background_candidates(root, entry.background):
             if p.exists():
+                bg_depth, bg_kind, bg_depth_path = None, "z", background_depth_path(p)
+                if bg_depth_path.exists():
+                    bg_depth, bg_kind = read_depth_tiff(bg_depth_path, shape)
                 background = Frame(
                     rgb=_read_png(p),
-                    depth=None,
+                    depth=bg_depth,
                     K=K,
-                    meta={"image_id": entry.background, "source": _relative(p, root)},
+                    meta={"image_id": entry.background, "source": _relative(p, root),
+                          "depth_source": _relative(bg_depth_path, root) if bg_depth is not None else None},
+                    depth_kind=bg_kind,
                 )
+                if background.shape != shape:
+                    raise CornellFormatError(f"{p}: background image of {background.shape[1]}×"
+                                             f"{background.shape[0]} for an image of {shape[1]}×{shape[0]}")
                 break
     meta.update(
         object_id=entry.object_id,

@@ -95,6 +95,11 @@ def _background_candidates(root: Path, name: str) -> list[Path]:
     ]
 
 
+def background_depth_path(background_png: Path) -> Path:
+    """The optional depth file ``pcdbXXXXd.tiff`` beside a background image ``pcdbXXXXr.png``."""
+    return background_png.with_name(background_png.name[: -len("r.png")] + "d.tiff")
+
+
 def _nominal_intrinsics(shape: tuple[int, int]) -> Intrinsics:
     """Kinect v1 nominal intrinsics, scaled to an image of another size."""
     rows, cols = shape

@@ -14,7 +14,7 @@ import numpy as np
 import tifffile
 
 from ..frame import Frame
-from .cornell_common import _atomic_write, _background_candidates, _folder_name, _stem
+from .cornell_common import _atomic_write, _background_candidates, _folder_name, _stem, background_depth_path
 from .cornell_pcd import format_point_cloud
 
 
@@ -83,10 +83,20 @@ def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
         _atomic_write(root / "backgroundMapping.txt", "".join(bm_lines).encode("ascii"))
 
 
-def write_background(root: Path | str, name: str, rgb: np.ndarray) -> Path:
-    """Write the empty-scene image ``name`` (e.g. ``"pcdb_0002"``) as ``ROOT/backgrounds/pcdb0002r.png``."""
+def write_background(root: Path | str, name: str, rgb: np.ndarray, depth: np.ndarray | None = None,
+                     depth_kind: str = "z") -> Path:
+    """Write the empty-scene image ``name`` (e.g. ``"pcdb_0002"``) as ``ROOT/backgrounds/pcdb0002r.png`` and, when
+    ``depth`` (float32 metres ``H×W``) is given, its depth as ``pcdb0002d.tiff`` beside it, tagged with
+    ``depth_kind`` like a frame's ``d.tiff`` (the release has no background depth; a simulated export has). A
+    background depth left from an earlier write of the same name is removed when ``depth`` is None. Returns the
+    PNG's path."""
     path = _background_candidates(Path(root), name)[0]
     _atomic_write(path, _encode_png(rgb))
+    depth_path = background_depth_path(path)
+    if depth is not None:
+        _atomic_write(depth_path, _encode_tiff(depth, depth_kind))
+    else:
+        depth_path.unlink(missing_ok=True)
     return path
 
 
@@ -130,5 +140,6 @@ def write_frame(root: Path | str, frame: Frame, image_id: int, point_cloud: bool
         pcd_path.unlink(missing_ok=True)
     if frame.background is not None:
         name = frame.meta.get("background") or f"pcdb_{int(image_id):04d}"
-        out["background"] = write_background(root, name, frame.background.rgb)
+        bg = frame.background
+        out["background"] = write_background(root, name, bg.rgb, bg.depth, bg.depth_kind)
     return out
