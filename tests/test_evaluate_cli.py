@@ -88,18 +88,31 @@ def test_malformed_label_file_is_a_user_error_naming_the_file(folders, tmp_path)
     assert out.returncode == 2 and "unknown method" in out.stderr
 
 
-def test_every_registered_baseline_runs_through_evaluate(folders):
+def test_every_registered_baseline_runs_through_evaluate(folders, tmp_path):
     train, test = folders
     out = _run("evaluate", "--method", "oracle", "--train", str(train), "--test", str(test), "--seed", "1")
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout)
     assert res["accuracy"] == {"point": 1.0, "rectangle": 1.0, "cornell": 1.0}  # its answer is a label
+    # the real images are segmented: pcd0110 by the support surface fitted to its depth; pcd1000 has no depth
+    # and, in this folder, no background image either, so nothing can segment it
     out = _run("evaluate", "--method", "centroid-axis", "--train", str(train), "--test", str(test))
     assert out.returncode == 0, out.stderr
-    res = json.loads(out.stdout)  # real Cornell backgrounds are RGB only: nothing to segment with, so skipped
-    assert res["images_evaluated"] == 0
-    assert res["images_skipped"] == {"no depth (method needs depth)": 1,  # pcd1000
-                                     "no object mask (method needs a background depth frame or object ids)": 1}
+    res = json.loads(out.stdout)
+    assert res["images_evaluated"] == 1 and res["no_detection"] == 0
+    assert res["images_skipped"] == {"no object mask (needs depth, a background image or object ids)": 1}
+    # with the release's background images both are evaluated (pcd1000 by colour background subtraction)
+    with_bg = tmp_path / "with_backgrounds"
+    with_bg.mkdir()
+    for src in sorted(test.iterdir()):
+        (with_bg / src.name).symlink_to(src.resolve())
+    for name in ("backgroundMapping.txt", "backgrounds"):
+        (with_bg / name).symlink_to(ROOT / name)
+    for method in ("centroid-axis", "random-candidate"):
+        out = _run("evaluate", "--method", method, "--train", str(train), "--test", str(with_bg))
+        assert out.returncode == 0, out.stderr
+        res = json.loads(out.stdout)
+        assert res["images_evaluated"] == 2 and res["images_skipped"] == {} and res["no_detection"] == 0
 
 
 def test_an_unreadable_test_image_is_skipped_and_named_while_the_others_are_evaluated(folders, tmp_path):
