@@ -325,7 +325,7 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
             jobs = [(None, ids, sorted(int(i) for i in test_ids))]
         for j, tr, te in jobs:
             train = object_share([frames[i] for i in tr], [object_ids.get(i) for i in tr], train_share, seed)
-            det = train_frames(method, train, seed=seed)
+            det = train_frames(method, train, seed=seed, **detectors.get(method).dataset_config("cornell"))
             res = evaluate_frames(det, [frames[i] for i in te], point_threshold, per_image=True)
             where = {"fold": k} if j is None else {"fold": k, "inner_fold": j}
             out["folds"].append({**where, "train_images": len(train), "test_images": len(te),
