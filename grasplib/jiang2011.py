@@ -11,6 +11,14 @@ Protocol choices (each stated in the model file's metadata):
 
 * **Reduced grid.** Features and search run on the frame downsampled by ``scale`` (default 6: 640×480 → 106×80,
   rotated canvases of at most 133×133); rectangles are mapped back to full resolution.
+* **Metric sizes** (``metric_sizes``, default on). The model records its training frames' resolution at the scene,
+  ``pixels_per_metre`` (``K.fx / median z`` of each frame's depth, median over the training frames), and each frame,
+  in training and at test, is downsampled by the integer nearest ``scale × frame / model`` pixels per metre (at
+  least 1; :func:`grasplib.features.jiang.grid_scale`). So the grid, its features and the searched sizes (in grid
+  pixels) mean the same metres on any camera: a model trained on 640×480 Cornell images searches a 1024×1024
+  Jacquard view, nearly twice as many pixels per metre, at a factor of 11 instead of 6. A frame without depth (an
+  RGB variant on an image without one) keeps ``scale``, and so does every frame of a model trained without depth
+  or with ``metric_sizes=False``; a model file older than the knob has pixel-sized rectangles and keeps them.
 * **Rectangle size.** Counts favour large rectangles, so the search is limited to the sizes of the training
   labels: opening width ``n`` and jaw size ``m`` between the 5 % and 95 % quantiles of the training positives
   (the gripper's opening limits of §IV-D, learnt from the labels; ``size_quantiles``), and for two-step RGB-D
@@ -99,6 +107,7 @@ class JiangConfig:
     size_quantiles: tuple[float, float] = (0.05, 0.95)  # two-step RGB-D: 10–90 % (see the module docstring)
     max_pairs_per_group: int = 400
     seed: int = 0
+    metric_sizes: bool = True
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -109,6 +118,7 @@ class JiangConfig:
     def from_dict(cls, d: dict) -> JiangConfig:
         d = dict(d)
         d["Cs"], d["size_quantiles"] = tuple(d["Cs"]), tuple(d["size_quantiles"])
+        d.setdefault("metric_sizes", False)  # a model file older than the knob: its sizes are pixels
         return cls(**d)
 
 
@@ -144,6 +154,8 @@ class Jiang2011(Detector):
         super().__init__(self.config.seed)
         # what the training depth measured ("z" or "range"); frames of the other kind are converted to it
         self.depth_kind: str | None = None
+        # the training frames' median resolution at the scene (px/m); None: rectangle sizes are pixels
+        self.pixels_per_metre: float | None = None
 
     @property
     def needs_depth(self) -> bool:
@@ -164,11 +176,19 @@ class Jiang2011(Detector):
         return {"size_quantiles": (0.05, 0.95)} if dataset == "sim" else {}
 
     # ---------------------------------------------------------------- features
+    def grid_scale(self, frame: Frame) -> int:
+        """The frame's downsampling factor: ``scale``, or with metric sizes the one that gives its grid the
+        model's resolution in pixels per metre (module docstring, "Metric sizes")."""
+        if self.pixels_per_metre is None:
+            return self.config.scale
+        return J.grid_scale(self.config.scale, J.pixels_per_metre(frame), self.pixels_per_metre)
+
     def _prepare(self, frame: Frame) -> J.Prepared:
+        scale = self.grid_scale(frame)
         if self.use_depth and frame.has_depth and self.depth_kind not in (None, frame.depth_kind):
             # the depth as the model was trained on it (a z render for a model of range d.tiff files, or back)
             frame = replace(frame, depth=frame.depth_as(self.depth_kind), depth_kind=self.depth_kind)
-        return J.prepare(frame, self.config.scale, self.use_depth)
+        return J.prepare(frame, scale, self.use_depth)
 
     def _thetas(self) -> np.ndarray:
         return J.orientations(self.config.n_orientations)
@@ -315,6 +335,9 @@ class Jiang2011(Detector):
         if self.use_depth:  # the training frames' kind; a mixed set is trained on z
             kinds = {f.depth_kind for f in usable}
             self.depth_kind = kinds.pop() if len(kinds) == 1 else "z"
+        ppm = [J.pixels_per_metre(f) for f in usable] if cfg.metric_sizes else []
+        ppm = [p for p in ppm if p is not None]
+        self.pixels_per_metre = float(np.median(ppm)) if ppm else None
         preps = [self._prepare(f) for f in usable]
         # bin edges: quantiles of filter responses at a few random orientations of every training frame
         thetas = self._thetas()
@@ -323,9 +346,10 @@ class Jiang2011(Detector):
             for k in rng.choice(len(thetas), size=min(cfg.edge_views, len(thetas)), replace=False):
                 samples.append(J.sample_responses(J.view(p, thetas[k]), cfg.edge_pixels, rng))
         self.edges = J.fit_bin_edges(np.concatenate(samples))
-        # size limits from the positives, in reduced-grid pixels
-        pos = np.concatenate([rect.corners_to_centre(f.positives) for f in usable])
-        q = np.quantile(pos[:, 3:5], cfg.size_quantiles, axis=0) / cfg.scale
+        # size limits from the positives, in reduced-grid pixels (each frame's own grid)
+        pos = np.concatenate([rect.corners_to_centre(f.positives)[:, 3:5] / p.scale
+                              for f, p in zip(usable, preps, strict=True)])
+        q = np.quantile(pos, cfg.size_quantiles, axis=0)
         self.n_range = (max(3, int(np.floor(q[0, 0]))), max(3, int(np.ceil(q[1, 0]))))
         self.m_range = (max(1, int(np.floor(q[0, 1]))), max(1, int(np.ceil(q[1, 1]))))
         # first-step training set
@@ -346,7 +370,10 @@ class Jiang2011(Detector):
         X2 = np.concatenate(X2) if self.two_step else None
         self.summary = {"frames": len(usable), "skipped": skipped, "rectangles_outside_image": n_outside,
                         "sampled_negatives": n_extra, "size_quantiles": list(cfg.size_quantiles),
-                        "n_range": list(self.n_range), "m_range": list(self.m_range)}
+                        "n_range": list(self.n_range), "m_range": list(self.m_range),
+                        "pixels_per_metre": None if self.pixels_per_metre is None else round(self.pixels_per_metre, 2),
+                        "grid_scales": {str(k): int(v) for k, v in
+                                        zip(*np.unique([p.scale for p in preps], return_counts=True), strict=True)}}
         self._fit_step1(X1, Y, G)
         # hard-example mining: run the search on the training images, add its candidates, refit (see docstring)
         mined_rows = []
@@ -441,7 +468,7 @@ class Jiang2011(Detector):
             cands = _Candidates(cands.boxes[order], cands.orient[order], cands.scores[order])
             scores = scores[order]
         corners = rect.centre_to_corners(self._to_centre(prep, cands)) if len(scores) else np.zeros((0, 4, 2))
-        return Detections(corners=corners, scores=np.asarray(scores, float))
+        return Detections(corners=corners, scores=np.asarray(scores, float), meta={"grid_scale": prep.scale})
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         arrays = {"edges": self.edges, "w1": self.w1, "sigma1": self.sigma1,
@@ -451,6 +478,8 @@ class Jiang2011(Detector):
         meta = {"config": self.config.to_dict(), "summary": self.summary}
         if self.use_depth:
             meta["depth_kind"] = self.depth_kind
+        if self.pixels_per_metre is not None:
+            meta["pixels_per_metre"] = self.pixels_per_metre
         return arrays, meta
 
     @classmethod
@@ -462,6 +491,8 @@ class Jiang2011(Detector):
             det.w2, det.mu2, det.sigma2 = arrays["w2"], arrays["mu2"], arrays["sigma2"]
         det.summary = meta.get("summary", {})
         det.depth_kind = meta.get("depth_kind")  # absent (an older file): frames are taken as they come
+        if det.config.metric_sizes:  # absent: sizes in pixels (an older file, or trained without depth)
+            det.pixels_per_metre = meta.get("pixels_per_metre")
         return det
 
 

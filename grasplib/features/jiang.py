@@ -25,7 +25,9 @@ The advanced features of one channel set (§IV-F), 522 in all, for strip bin cou
 
 Geometry: features are computed on a reduced grid (the frame downsampled by an integer ``scale`` with area
 averaging) rotated for each of the orientations (:func:`grasplib.rectangles.rotation`, ``cv2.warpAffine`` with
-replicated borders); pixels of the rotated canvas that fall outside the image are marked invalid.
+replicated borders); pixels of the rotated canvas that fall outside the image are marked invalid. A detector picks
+each frame's ``scale`` with :func:`grid_scale`, so that grids of frames from different cameras have the same
+resolution in pixels per metre at the scene (:func:`pixels_per_metre`).
 """
 
 from __future__ import annotations
@@ -60,6 +62,28 @@ def nearest_orientation(theta: np.ndarray, n: int = 12) -> np.ndarray:
     grid = orientations(n)
     d = rect.angle_difference(np.asarray(theta, float)[:, None], grid[None, :])
     return np.argmin(d, axis=1)
+
+
+def pixels_per_metre(frame: Frame) -> float | None:
+    """The frame's resolution at the scene, pixels per metre: ``K.fx / median z`` over its valid depth (z along
+    the optical axis, converted from range when the frame holds range). ``None`` without depth or valid depth."""
+    z = frame.depth_as("z")
+    if z is None:
+        return None
+    z = z[np.isfinite(z) & (z > 0)]
+    if z.size == 0:
+        return None
+    return float(frame.K.fx / np.median(z))
+
+
+def grid_scale(scale: int, frame_ppm: float | None, model_ppm: float | None) -> int:
+    """The integer downsampling factor that gives a frame of ``frame_ppm`` pixels per metre the grid resolution a
+    model trained at ``model_ppm`` had with ``scale``: the integer nearest ``scale · frame_ppm / model_ppm``
+    (halves round up), at least 1. ``scale`` itself when either resolution is unknown (a frame without depth, a
+    model with pixel-sized rectangles)."""
+    if frame_ppm is None or model_ppm is None:
+        return int(scale)
+    return max(1, int(np.floor(scale * frame_ppm / model_ppm + 0.5)))
 
 
 @dataclass
