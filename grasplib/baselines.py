@@ -160,6 +160,11 @@ class Oracle(_Baseline):
 
     needs_mask = False
 
+    def skip_reason(self, frame: Frame) -> str | None:
+        if len(frame.positives) == 0:
+            return "no labelled positive (the oracle answers with the frame's own labels)"
+        return super().skip_reason(frame)
+
     def detect(self, frame: Frame) -> Detections:
         pos = np.asarray(frame.positives, float).reshape(-1, 4, 2)
         if len(pos) == 0:
