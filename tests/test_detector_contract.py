@@ -159,3 +159,14 @@ def test_one_short_robot_trial_runs_to_an_outcome(name, frames):
     assert o.held == (o.failure == "") and (not o.held or o.grasped and o.reached)
     if o.reached:
         assert len(o.approach) == 3 and abs(np.linalg.norm(o.approach) - 1) < 1e-6
+
+
+def test_a_misspelt_detector_module_fails_loudly(monkeypatch):
+    monkeypatch.setattr(detectors, "_MODULES", detectors._MODULES + ("grasplib.jiang2O11",))
+    with pytest.raises(ModuleNotFoundError, match="jiang2O11"):
+        detectors.names()
+
+
+def test_registering_a_class_that_is_not_a_detector_is_refused():
+    with pytest.raises(TypeError, match="not a subclass"):
+        detectors.register("not-a-detector")(type("Plain", (), {}))
