@@ -118,10 +118,10 @@ class Scene:
         record = ds.decode(path)
         sspec = dscene.SceneSpec.from_dict(record["scene"])
         catalogue = objs.load_catalogue()
-        world = create_world(setup.world)
-        # the dataset's renderer (its sensor model and noise seed) gives exactly the labelled frame; it rebuilds the
-        # scene in this world's client, and the trial's physics settings are put back after it
-        frame, _, bodies = dscene.render_frame(sspec, catalogue, world=world)
+        # the dataset's renderer (its sensor model and noise seed) gives exactly the labelled frame; it builds the
+        # scene in this one world's client (reset first), and the trial's physics settings are put back after it
+        frame, rebuilt, bodies = dscene.render_frame(sspec, catalogue, world=create_world(setup.world))
+        world = replace(rebuilt, config=setup.world)
         c = world.client
         c.setGravity(0.0, 0.0, -setup.world.gravity)
         c.setPhysicsEngineParameter(fixedTimeStep=setup.world.time_step,
