@@ -12,7 +12,8 @@ Le 2010's grade: ``2`` Very Good (all ``max_tries`` succeed), ``1`` Good (at lea
 a candidate that failed all ``max_tries`` tries is a Cornell *negative*. A Good grade from ``max_tries`` tries is
 provisional: :meth:`Labeller.confirm` tries it ``confirm_tries`` more times and keeps it Good only if every one
 succeeds. Without that, candidates picked for 4 successes in 5 are, on re-execution, luckier than they are (the
-winner's curse): they succeeded in 78% of fresh trials (60 images), against 92% for Very Good ones.
+winner's curse): they succeed in fresh trials clearly less often than Very Good ones (the label quality check,
+``python -m grasplib dataset check``, measures both).
 
 Objects are reset between trials with ``saveState`` / ``restoreState``; the world is never rebuilt per trial.
 Everything is deterministic for a seed: each candidate's perturbations come from its own generator
