@@ -121,6 +121,8 @@ class RandomCandidate(_Baseline):
             found = sample_candidates(frame.depth_as("z"), labels.astype(np.int32), frame.K, rng,
                                       CandidateConfig(min_pixels=30))
             cands = np.array([c["rect"] for c in found], float).reshape(-1, 5)
+            # an object segmented by colour where the depth has no reading gives the sampler nothing to measure
+            cands = cands[np.isfinite(cands).all(axis=1)]
         if len(cands) == 0:
             cands = sample_on_mask(mask, rng, self.n)
         scores = rng.random(len(cands))
