@@ -135,11 +135,14 @@ ZHANG2019_TABLE1: tuple[ZhangTrial, ...] = (
 # grasps gives exactly these, and the paper does not say how they were averaged.
 ZHANG2019_TABLE1_AVERAGE: dict[str, float] = {"no_rf": 79.12, "with_rf": 93.1}
 
-# Zhang 2019 Table 2 (§4.1): accuracy on the Cornell Grasping Dataset (the paper says all were trained on it; split
-# and metric not stated) and speed in frames per second, as each method's paper reports it. Bracketed numbers are
+# Zhang 2019 Table 2 (§4.1): accuracy on the Cornell Grasping Dataset (the paper says every model was trained on
+# it; split and metric not stated) and speed in frames per second, as Zhang prints them. Bracketed numbers are
 # Zhang's references: [16] Jiang 2011, [19] Lenz 2015, [34] Redmon & Angelova 2015, [18] Kumra & Kanan 2017,
 # [14] Guo et al. 2016. ZF-net's speed is printed as "_" (not given): None. "Ours" is the random forest on
-# Zhang's candidates (94.26 % is also the abstract's figure; 28 fps its detection speed).
+# Zhang's candidates (94.26 % is also the abstract's figure, 28 fps its detection speed). Two rows disagree with
+# other sources, kept as printed: Zhang's own §2 says [34] ran at 13 frames per second (the table: 3.31), and
+# Jiang 2011 reports no figure on the Cornell set (later work gives 60.5 / 58.3 %, JIANG2011_LATER_WORK_CORNELL;
+# the table: 89.6).
 ZHANG2019_TABLE2: dict[str, tuple[float, float | None]] = {
     "Two-step learning [16]": (89.6, 0.02),
     "SAE [19]": (93.7, 0.07),
