@@ -164,9 +164,10 @@ LE2010_TABLE1: dict[str, dict[str, float]] = {
     "optimize NDCG": {"accuracy": 91.43, "ndcg10": 88.52},
 }
 
-# Le 2010 Table II (§VIII-A): the same hold-out test; the previous single-point method (Saxena et al. 2008's
-# power-grasp method, its point turned into a triple by a motion planner; trained optimising NDCG, footnote 6)
-# against Le's.
+# Le 2010 Table II (§VIII-A): the same hold-out test; the "previous method" [2] (a single-point classifier extended
+# to power grasps with depth, then a motion planner; its point turned into a triple by the planner; trained
+# optimising NDCG, footnote 6) against Le's. The transcription has no reference list: by its description and its
+# objects (helmet, foam, robot arm link, CD container), [2] is Saxena, Wong, Ng 2008.
 LE2010_TABLE2: dict[str, dict[str, float]] = {
     "previous method": {"accuracy": 76.21, "ndcg10": 72.04},
     "our method": {"accuracy": 91.43, "ndcg10": 88.52},
