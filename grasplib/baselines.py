@@ -2,9 +2,9 @@
 
 * ``random-candidate`` — the analogue of Zhang 2019's "No RF" column (Table 1, §4.2: "randomly choose one rectangle
   from our MIP algorithm output"): one rectangle drawn at random from the dataset's candidate sampler (antipodal
-  pairs on depth edges plus random rectangles), run on the frame's sensor depth and on the segmented objects — the
-  ground-truth object ids are not used when the frame has something to segment with. :func:`sample_on_mask` is a
-  simpler sampler for frames without depth (or without depth edges).
+  pairs on depth edges plus random rectangles), run on the frame's sensor depth and on the segmented objects (a
+  render's ground-truth object ids only when it has no empty-scene depth frame). :func:`sample_on_mask` is a simpler
+  sampler for frames without depth (or without depth edges).
 * ``centroid-axis`` — the classic heuristic: the centroid of the largest segmented object, closing across its minor
   principal axis, opening as wide as the object there plus a margin.
 * ``oracle`` — the best physics-labelled rectangle of the frame (highest grade, Le 2010's Bad / Good / Very Good),
