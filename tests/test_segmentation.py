@@ -98,6 +98,24 @@ def test_ransac_recovers_a_plane_among_outliers():
         seg.fit_plane_ransac(pts[:2], rng, 0.01, 10)
 
 
+def test_the_surface_on_the_pixel_grid_equals_the_design_matrix_product():
+    coef = np.random.default_rng(6).normal(size=15)  # degree 4: 15 monomials
+    shape = (48, 64)
+    rows, cols = np.indices(shape)
+    slow = (seg._poly_design(cols.ravel(), rows.ravel(), 4, shape) @ coef).reshape(shape)
+    np.testing.assert_allclose(seg._poly_image(coef, 4, shape), slow, atol=1e-12)
+
+
+def test_a_sliver_along_the_support_edge_is_dropped_and_an_object_inside_kept():
+    region = np.zeros((100, 100), bool)
+    region[10:90, 10:90] = True
+    mask = np.zeros_like(region)
+    mask[12:16, 20:80] = True  # along the edge
+    mask[40:60, 40:60] = True  # well inside
+    kept = seg.drop_along_edge(mask, region, band=10.0)
+    assert kept[40:60, 40:60].all() and not kept[12:16].any()
+
+
 def test_colour_background_subtraction_finds_the_object_on_the_table_only():
     rgb, bg = _table_images(np.random.default_rng(3))
     f = Frame(rgb=rgb, depth=None, K=KINECT_V1, background=Frame(rgb=bg, depth=None, K=KINECT_V1))
