@@ -70,8 +70,8 @@ from .frame import Frame, FrameError
 SOURCES = {
     "background-depth": "depth background subtraction against the empty-scene depth frame (Zhang 2019 Eq. 6)",
     "object-ids": "the frame's per-pixel object ids",
-    "plane+colour": "height above the support surface fitted to the depth, lower pixels admitted by colour "
-                    "background subtraction",
+    "plane+colour": "height above the support surface fitted to the depth, or colour background subtraction, "
+                    "inside both sources' support regions",
     "plane": "height above the support surface fitted to the depth",
     "colour": "colour background subtraction against the empty-scene RGB image",
 }
@@ -179,7 +179,7 @@ def segment(frame: Frame, method: str = "auto", config: SegmentationConfig = DEF
         raise FrameError(f"frame {frame.name!r}: {skip_reason(frame, method)}")
     detail: dict = {}
     if source == "background-depth":
-        bg, d = frame.background.depth, frame.depth
+        bg, d = frame.background.depth_as(frame.depth_kind), frame.depth  # the same kind (renders: both z)
         with np.errstate(invalid="ignore"):
             mask = np.isfinite(bg) & np.isfinite(d) & (bg - d > config.background_depth_m)
         mask = _open(mask)
