@@ -13,8 +13,9 @@ import cv2
 import numpy as np
 import tifffile
 
+from ..files import atomic_write
 from ..frame import Frame
-from .cornell_common import _atomic_write, _background_candidates, _folder_name, _stem, background_depth_path
+from .cornell_common import _background_candidates, _folder_name, _stem, background_depth_path
 from .cornell_pcd import format_point_cloud
 
 
@@ -78,9 +79,9 @@ def write_index(root: Path | str, rows: Iterable[IndexRow | tuple]) -> None:
         z_lines.append(f"{stem[3:]} {r.object_id} {r.object_name}{tail}\n")
         if r.background is not None:
             bm_lines.append(f"{stem}r.png {r.background}r.png\n")
-    _atomic_write(root / "z.txt", "".join(z_lines).encode("ascii"))
+    atomic_write(root / "z.txt", "".join(z_lines).encode("ascii"))
     if bm_lines:
-        _atomic_write(root / "backgroundMapping.txt", "".join(bm_lines).encode("ascii"))
+        atomic_write(root / "backgroundMapping.txt", "".join(bm_lines).encode("ascii"))
 
 
 def write_background(root: Path | str, name: str, rgb: np.ndarray, depth: np.ndarray | None = None,
@@ -91,10 +92,10 @@ def write_background(root: Path | str, name: str, rgb: np.ndarray, depth: np.nda
     background depth left from an earlier write of the same name is removed when ``depth`` is None. Returns the
     PNG's path."""
     path = _background_candidates(Path(root), name)[0]
-    _atomic_write(path, _encode_png(rgb))
+    atomic_write(path, _encode_png(rgb))
     depth_path = background_depth_path(path)
     if depth is not None:
-        _atomic_write(depth_path, _encode_tiff(depth, depth_kind))
+        atomic_write(depth_path, _encode_tiff(depth, depth_kind))
     else:
         depth_path.unlink(missing_ok=True)
     return path
@@ -124,17 +125,17 @@ def write_frame(root: Path | str, frame: Frame, image_id: int, point_cloud: bool
         "positives": Path(f"{stem}cpos.txt"),
         "negatives": Path(f"{stem}cneg.txt"),
     }
-    _atomic_write(out["rgb"], _encode_png(frame.rgb))
-    _atomic_write(out["positives"], format_rectangles(frame.positives).encode("ascii"))
-    _atomic_write(out["negatives"], format_rectangles(frame.negatives).encode("ascii"))
+    atomic_write(out["rgb"], _encode_png(frame.rgb))
+    atomic_write(out["positives"], format_rectangles(frame.positives).encode("ascii"))
+    atomic_write(out["negatives"], format_rectangles(frame.negatives).encode("ascii"))
     depth_path, pcd_path = Path(f"{stem}d.tiff"), Path(f"{stem}.txt")
     if frame.depth is not None:
-        _atomic_write(depth_path, _encode_tiff(frame.depth, frame.depth_kind))
+        atomic_write(depth_path, _encode_tiff(frame.depth, frame.depth_kind))
         out["depth"] = depth_path
     else:
         depth_path.unlink(missing_ok=True)
     if frame.depth is not None and point_cloud:
-        _atomic_write(pcd_path, format_point_cloud(frame.depth_as("z"), frame.K).encode("ascii"))
+        atomic_write(pcd_path, format_point_cloud(frame.depth_as("z"), frame.K).encode("ascii"))
         out["point_cloud"] = pcd_path
     else:
         pcd_path.unlink(missing_ok=True)

@@ -14,7 +14,6 @@ match).
 from __future__ import annotations
 
 import argparse
-import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 from sklearn.model_selection import GroupKFold, KFold
 
 from .. import paths
+from ..files import atomic_write
 
 Split = tuple[list[int], list[int]]  # (train ids, test ids), each sorted
 
@@ -95,7 +95,7 @@ def write_splits(
     lines.
 
     ``object_ids`` maps each image id to its object id (written for the reader's information and checks).
-    The file is written atomically (temporary name, then ``os.replace``).
+    The file is written atomically (:func:`grasplib.files.atomic_write`).
     """
     path = Path(path)
     folds = fold_of(splits)
@@ -104,11 +104,7 @@ def write_splits(
         if not re.fullmatch(r"[!-~]+", str(object_ids[i])):
             raise ValueError(f"object id {object_ids[i]!r} of image {i} is not a printable token")
     lines += [f"{i:04d} {object_ids[i]} {folds[i]}" for i in sorted(folds)]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, path)
-    return path
+    return atomic_write(path, "\n".join(lines) + "\n")
 
 
 def read_splits(path: Path | str) -> tuple[list[Split], dict[int, int | str]]:

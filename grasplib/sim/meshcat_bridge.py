@@ -47,6 +47,7 @@ from meshcat.animation import Animation
 from meshcat.servers.tree import SceneTree, find_node, walk
 
 from .. import paths
+from ..files import atomic_write
 from ._pybullet import p
 from .robot import EyeToHandCamera, pose_matrix
 
@@ -445,7 +446,7 @@ class Recording:
     """Samples the poses of a client's bodies into a meshcat animation at ``fps`` frames per simulated second.
 
     ``vis`` (default: an :func:`offline_visualizer`) receives the scene when the recording starts; call
-    :meth:`capture` with the simulated time, or pass :meth:`observer` to :func:`grasplib.sim.trials.run_trial`.
+    :meth:`capture` with the simulated time, or pass :meth:`observer` to :func:`grasplib.sim.trials.run_robot_trial`.
     ``frames`` counts the captured frames. Bodies are drawn at the first capture, so a recording made through the
     trial observer contains the objects, the robot and the table.
     """
@@ -513,11 +514,7 @@ def export_html(obj, path: Path | str | None = None, name: str = "trial") -> Pat
     else:
         raise TypeError(f"export_html takes a meshcat.Visualizer or a Recording, got {type(obj).__name__}")
     out = Path(path) if path is not None else paths.figures() / f"{name}.html"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(vis.static_html())
-    tmp.replace(out)
-    return out
+    return atomic_write(out, vis.static_html())
 
 
 # -- markers ------------------------------------------------------------------------------------------------------
