@@ -27,9 +27,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .. import camera as cam
-
-# sample_candidates is not used here: notebook 01 draws the labelling's candidates as lab.sample_candidates
-from ..candidates import JAW, MAX_OPENING, CandidateConfig, sample_candidates  # noqa: F401
+from ..candidates import JAW, MAX_OPENING, CandidateConfig
 from ._pybullet import p
 from .render import Camera
 from .world import World
@@ -312,10 +310,6 @@ def run_gripper_trial(world: World, gripper: Gripper, objects: list[int], grasp:
     if held < 0:
         return False, "dropped_in_shake", -1
     return True, "ok", held
-
-
-# notebook 01 replays one labelling trial by this name; it goes when that notebook calls run_gripper_trial
-run_trial = run_gripper_trial
 
 
 def _smooth(t: float) -> float:
