@@ -40,7 +40,8 @@ from ..files import atomic_write, remove_unfinished
 DEFAULT_OUT = paths.DATA / "sim"
 EXPORT_ROOT = paths.DATA / "cache" / "sim_cornell"
 FORMAT = 4  # 2: negatives rest on max_tries failures; 3: near-miss candidates; 4: Good grades confirmed
-EXPORT_FORMAT = 3  # of the Cornell-layout export; 2: d.tiff tagged with its depth kind ("z"); 3: backgrounds keep their depth
+# of the Cornell-layout export; 2: d.tiff tagged with its depth kind ("z"); 3: backgrounds keep their depth
+EXPORT_FORMAT = 3
 UPGRADABLE = {3}  # older record formats the build brings up to date (by confirming their Goods), not relabels
 
 
