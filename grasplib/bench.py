@@ -12,6 +12,12 @@ Measured on one thread (``OMP_NUM_THREADS = OPENBLAS_NUM_THREADS = 1``, ``cv2.se
 * ``search_fast_ms`` / ``search_brute_ms``: the search alone on the same 12 score maps, by
   :func:`grasplib.search.max_sum_rectangles` and by :func:`grasplib.search.brute_force` (same contract: every row
   range, every column range), their ratio, and whether the two returned the same rectangles.
+
+``python -m grasplib bench detect --method NAME [--model F]`` times any registered method's ``detect`` on the same
+frame, one thread: ``ms_per_frame`` (median, min, max over ``--repeats`` after one warm-up call) and, for a method
+that reports its parts in ``Detections.meta["timing_ms"]`` (Zhang 2019: segmentation, candidates, features,
+classification), ``parts_ms``, the median of each. Without ``--model`` the method is trained first, with its
+Cornell configuration, on every other labelled image of the folder (the timed image is never a training image).
 """
 
 from __future__ import annotations
@@ -105,8 +111,35 @@ def bench_search(frame, det, repeats: int = 20, brute: bool = True) -> dict:
     return out
 
 
+def bench_detect(frame, det, repeats: int = 20) -> dict:
+    """``ms_per_frame`` (median, min, max) of ``det.detect(frame)`` on one thread, and the medians of the parts
+    a method reports in ``Detections.meta["timing_ms"]`` (``parts_ms``, empty when it reports none)."""
+    with _single_thread():
+        first = det.detect(frame)  # warm-up
+        times, parts = [], {}
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            d = det.detect(frame)
+            times.append(1e3 * (time.perf_counter() - t0))
+            for k, v in d.meta.get("timing_ms", {}).items():
+                parts.setdefault(k, []).append(float(v))
+    med = float(np.median(times))
+    return {"method": det.name, "image": frame.name, "frame_shape": list(frame.shape), "repeats": repeats,
+            "threads": 1, "detections": len(first),
+            "ms_per_frame": {"median": round(med, 2), "min": round(min(times), 2), "max": round(max(times), 2)},
+            "fps_median": round(1e3 / med, 2) if med > 0 else None,
+            "parts_ms": {k: round(float(np.median(v)), 2) for k, v in sorted(parts.items())},
+            "load_average_1min": round(os.getloadavg()[0], 2)}
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     sub = p.add_subparsers(dest="bench", required=True, metavar="BENCH")
+    d = sub.add_parser("detect", help="detection time of any registered method on a real 640×480 RGB-D frame")
+    d.add_argument("--method", required=True, help="a registered detector name")
+    d.add_argument("--model", default=None, help="a saved model of that method (default: train one, see above)")
+    d.add_argument("--image", type=int, default=110, help="Cornell image id with depth (default 110)")
+    d.add_argument("--root", default=None, help="Cornell-layout folder (default: grasplib.paths.cornell_root())")
+    d.add_argument("--repeats", type=int, default=20, help="timed repetitions (default 20)")
     s = sub.add_parser("search", help="first-step, two-step and brute-force times on a real 640×480 RGB-D frame")
     s.add_argument("--model", default=str(DEFAULT_MODEL), help="a saved Jiang 2011 model (default: %(default)s)")
     s.add_argument("--image", type=int, default=110, help="Cornell image id with depth (default 110)")
@@ -115,12 +148,45 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     s.add_argument("--no-brute", action="store_true", help="skip the brute-force search")
 
 
+def _run_detect(args: argparse.Namespace) -> int:
+    from . import detectors, evaluate
+    from .datasets import cornell
+    from .detect import load_detector
+
+    if args.method not in detectors.names():
+        raise UserError(f"unknown method {args.method!r}; known: {', '.join(detectors.names())}")
+    root = Path(args.root) if args.root else paths.cornell_root()
+    try:
+        frame = cornell.read_frame(root, args.image)
+    except (cornell.CornellFormatError, ValueError) as e:
+        raise UserError(str(e)) from None
+    if args.model:
+        det = load_detector(Path(args.model))
+        if det.name != args.method:
+            raise UserError(f"{args.model} holds a model of {det.name!r}, not of --method {args.method!r}")
+        trained_on = paths.relative(args.model)
+    else:
+        cls = detectors.get(args.method)
+        train = [f for f in evaluate.read_folder(root) if f.meta.get("image_id") != args.image]
+        det = evaluate.train_frames(args.method, train, **cls.dataset_config("cornell"))
+        trained_on = f"{len(evaluate.labelled(train)[0])} other labelled images of {paths.relative(root)}"
+    reason = det.skip_reason(frame)
+    if reason is not None:
+        raise UserError(f"image {args.image} of {root}: {args.method} cannot use it ({reason})")
+    out = bench_detect(frame, det, args.repeats)
+    out["model"] = trained_on
+    print(json.dumps(out, sort_keys=True))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from .datasets import cornell
     from .detect import load_detector
 
     if args.repeats < 1:
         raise UserError(f"--repeats must be at least 1, got {args.repeats}")
+    if args.bench == "detect":
+        return _run_detect(args)
     model = Path(args.model)
     if not model.is_file():
         raise UserError(f"model file {model} does not exist; make it with: {MODEL_COMMAND}")

@@ -1,0 +1,42 @@
+"""``bench detect``: any registered method timed on a real frame, with the parts a method reports."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+
+from grasplib import bench, detectors
+from grasplib.camera import Intrinsics
+from grasplib.frame import Frame
+
+
+def _box_frame() -> Frame:
+    K = Intrinsics.from_fov(160, 120, 45.0)
+    table = np.random.default_rng(0).integers(150, 200, (120, 160, 3)).astype(np.uint8)
+    rgb, depth = table.copy(), np.full((120, 160), 0.6, np.float32)
+    rgb[45:65, 55:105] = [30, 60, 200]
+    depth[45:65, 55:105] = 0.55
+    return Frame(rgb, depth, K, background=Frame(table, np.full((120, 160), 0.6, np.float32), K),
+                 meta={"image_id": 1})
+
+
+def test_bench_detect_reports_the_frame_time_and_the_methods_parts():
+    out = bench.bench_detect(_box_frame(), detectors.create("zhang2019-no-rf"), repeats=3)
+    ms = out["ms_per_frame"]
+    assert out["method"] == "zhang2019-no-rf" and out["repeats"] == 3 and out["threads"] == 1
+    assert 0 < ms["min"] <= ms["median"] <= ms["max"] and out["detections"] > 0
+    assert {"segmentation", "candidates", "features", "classification"} <= set(out["parts_ms"])
+
+
+def test_bench_detect_command_times_a_method_on_a_cornell_image():
+    run = subprocess.run([sys.executable, "-m", "grasplib", "bench", "detect", "--method", "centroid-axis",
+                          "--repeats", "2"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout)
+    assert out["method"] == "centroid-axis" and out["frame_shape"] == [480, 640] and out["parts_ms"] == {}
+    bad = subprocess.run([sys.executable, "-m", "grasplib", "bench", "detect", "--method", "no-such"],
+                         capture_output=True, text=True)
+    assert bad.returncode != 0 and "unknown method 'no-such'" in bad.stderr
