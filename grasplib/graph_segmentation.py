@@ -97,8 +97,13 @@ def merge(n_nodes: int, size: np.ndarray, ea: np.ndarray, eb: np.ndarray, w: np.
             x = parent[x]
         return x
 
-    for a, b, c in zip(ea_l, eb_l, w_l, strict=True):
-        ra, rb = find(a), find(b)
+    for ra, rb, c in zip(ea_l, eb_l, w_l, strict=True):
+        while parent[ra] != ra:  # find, inlined (path halving): this loop is the segmentation's cost
+            parent[ra] = parent[parent[ra]]
+            ra = parent[ra]
+        while parent[rb] != rb:
+            parent[rb] = parent[parent[rb]]
+            rb = parent[rb]
         if ra == rb:
             continue
         if c < min(cint[ra] + k / sz[ra], cint[rb] + k / sz[rb]):
@@ -108,7 +113,15 @@ def merge(n_nodes: int, size: np.ndarray, ea: np.ndarray, eb: np.ndarray, w: np.
             sz[ra] += sz[rb]
             cint[ra] = c
     if min_size > 1:
-        for a, b in zip(ea_l, eb_l, strict=True):
+        # an edge inside one component now stays inside one (merging only unites): only the others are visited
+        roots = np.asarray(parent, np.int64)
+        while True:
+            nxt = roots[roots]
+            if np.array_equal(nxt, roots):
+                break
+            roots = nxt
+        between = np.nonzero(roots[ea] != roots[eb])[0]
+        for a, b in zip(ea[between].tolist(), eb[between].tolist(), strict=True):
             ra, rb = find(a), find(b)
             if ra != rb and (sz[ra] < min_size or sz[rb] < min_size):
                 if sz[ra] < sz[rb]:
