@@ -41,7 +41,10 @@ when the line between the centres crosses the object (``require_crossing``: the 
 on the object; a pair of neighbouring sectors closes on air). Rectangles follow :mod:`grasplib.rectangles`.
 
 Training (§3.3.2): the features of each frame's labelled positive (1) and negative (0) rectangles — the simulated
-dataset's positives are its Good and Very Good grades — and nothing else. Frames without depth are skipped and
+dataset's positives are its Good and Very Good grades — and nothing else. The labels are hand-drawn rectangles,
+while detection ranks Algorithm 2's, of another shape; ``candidate_training=True`` (off: not the paper's) also
+trains on each training frame's own candidates, positive when they pass both the rectangle and the Cornell metric
+against its labels, negative when they fail both. Frames without depth are skipped and
 counted. The forest and the SVMs are saved as arrays (:mod:`grasplib.learn.classifiers`) and always predicted from
 them, never from a pickle.
 
@@ -88,6 +91,7 @@ class ZhangConfig:
     sectors: int = 8  # the outer ring's parts
     min_part_px: int = 50  # smallest concavity kept as a part
     require_crossing: bool = True
+    candidate_training: bool = False  # also train on labelled Algorithm 2 candidates (docstring; not the paper's)
     n_trees: int = 52  # §3.3.2: k = 52
     kernel: str = "linear"  # zhang2019-svm
     C: float = 1.0  # scikit-learn's default
@@ -278,6 +282,9 @@ class Zhang2019(Detector):
                 continue
             pos = rect.corners_to_centre(f.positives) if len(f.positives) else np.zeros((0, 5))
             neg = rect.corners_to_centre(f.negatives) if len(f.negatives) else np.zeros((0, 5))
+            if self.config.candidate_training and len(f.positives):
+                more_pos, more_neg = self.labelled_candidates(f)
+                pos, neg = np.concatenate([pos, more_pos]), np.concatenate([neg, more_neg])
             params = np.concatenate([pos, neg])
             if len(params) == 0:
                 continue
@@ -292,6 +299,20 @@ class Zhang2019(Detector):
                              f"depth; got {self.summary['positives']} positives and {self.summary['negatives']} "
                              f"negatives on {len(frames) - skipped} of {len(frames)} frames")
         return X, y
+
+    def labelled_candidates(self, frame: Frame) -> tuple[np.ndarray, np.ndarray]:
+        """A training frame's Algorithm 2 candidates ``(N, 5)`` that pass both the rectangle and the Cornell metric
+        against its positives, and those that fail both (the rest are ambiguous and left out)."""
+        from . import metrics
+
+        try:
+            cands = self.proposals(frame)[0]
+        except FrameError:
+            return np.zeros((0, 5)), np.zeros((0, 5))
+        corners = rect.centre_to_corners(cands) if len(cands) else np.zeros((0, 4, 2))
+        ok_r = np.array([metrics.rectangle_metric(c, frame.positives) for c in corners], bool)
+        ok_c = np.array([metrics.cornell_metric(c, frame.positives) for c in corners], bool)
+        return cands[ok_r & ok_c], cands[~ok_r & ~ok_c]
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         return dict(self.model), {"config": self.config.to_dict(), "seed": self.seed, "summary": self.summary}

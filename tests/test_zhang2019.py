@@ -297,3 +297,11 @@ def test_training_without_negatives_is_refused_with_the_counts():
     f.negatives = np.zeros((0, 4, 2))
     with pytest.raises(ValueError, match="2 positives and 0 negatives"):
         detectors.create("zhang2019-rf").fit([f])
+
+
+def test_candidate_training_adds_the_frames_own_labelled_candidates():
+    frames = [_scene(s) for s in range(3)]
+    plain = detectors.create("zhang2019-rf", n_trees=4).fit(frames).summary
+    more = detectors.create("zhang2019-rf", n_trees=4, candidate_training=True).fit(frames).summary
+    assert more["positives"] + more["negatives"] > plain["positives"] + plain["negatives"]
+    assert more["positives"] >= plain["positives"] and more["negatives"] >= plain["negatives"]
