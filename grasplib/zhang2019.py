@@ -10,6 +10,8 @@
   are standardised on the training set first; candidates are ranked by the decision function (Platt's
   probability is a monotone function of it, so the order is the same).
 * ``zhang2019-no-rf``: Table 1's "No RF": one of Algorithm 2's candidates taken at random, no classifier.
+* ``zhang2019-rf-candidates``: ``zhang2019-rf`` also trained on its own labelled candidates (``candidate_training``
+  below; a departure from the paper, chosen on development folds).
 
 Algorithm 1 (:func:`object_mask`, :func:`objects`). A frame with an empty-scene depth frame (the simulated renders)
 is segmented as §3.2.1 says: the background depth minus the depth, thresholded at ``background_depth_m`` (steps 1–2).
@@ -343,6 +345,16 @@ class Zhang2019RF(Zhang2019):
 
     def score(self, X: np.ndarray) -> np.ndarray:
         return classifiers.forest_proba(self.model, X)
+
+
+@register("zhang2019-rf-candidates")
+class Zhang2019RFCandidates(Zhang2019RF):
+    """``zhang2019-rf`` trained on its own candidates too (``candidate_training``, not the paper's): chosen on the
+    development folds inside the real Cornell training folds (``evaluate … --inner 3``), never on a held-out
+    image; the figures are in ``data/results``."""
+
+    def __init__(self, seed: int = 0, **config):
+        super().__init__(seed, **{"candidate_training": True, **config})
 
 
 @register("zhang2019-svm")
