@@ -18,6 +18,8 @@ frame, one thread: ``ms_per_frame`` (median, min, max over ``--repeats`` after o
 that reports its parts in ``Detections.meta["timing_ms"]`` (Zhang 2019: segmentation, candidates, features,
 classification), ``parts_ms``, the median of each. Without ``--model`` the method is trained first, with its
 Cornell configuration, on every other labelled image of the folder (the timed image is never a training image).
+``--sim N`` times the first ``N`` simulated novel-object images instead (renders with their empty-scene depth),
+trained on the training objects' images.
 """
 
 from __future__ import annotations
@@ -111,21 +113,25 @@ def bench_search(frame, det, repeats: int = 20, brute: bool = True) -> dict:
     return out
 
 
-def bench_detect(frame, det, repeats: int = 20) -> dict:
-    """``ms_per_frame`` (median, min, max) of ``det.detect(frame)`` on one thread, and the medians of the parts
-    a method reports in ``Detections.meta["timing_ms"]`` (``parts_ms``, empty when it reports none)."""
+def bench_detect(frames, det, repeats: int = 20) -> dict:
+    """``ms_per_frame`` (median, min, max) of ``det.detect`` on one thread, each of ``frames`` (one Frame or a
+    list) timed ``repeats`` times after one warm-up call, and the medians of the parts a method reports in
+    ``Detections.meta["timing_ms"]`` (``parts_ms``, empty when it reports none)."""
+    frames = frames if isinstance(frames, list) else [frames]
     with _single_thread():
-        first = det.detect(frame)  # warm-up
+        first = det.detect(frames[0])  # warm-up
         times, parts = [], {}
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            d = det.detect(frame)
-            times.append(1e3 * (time.perf_counter() - t0))
-            for k, v in d.meta.get("timing_ms", {}).items():
-                parts.setdefault(k, []).append(float(v))
+        for frame in frames:
+            for _ in range(repeats):
+                t0 = time.perf_counter()
+                d = det.detect(frame)
+                times.append(1e3 * (time.perf_counter() - t0))
+                for k, v in d.meta.get("timing_ms", {}).items():
+                    parts.setdefault(k, []).append(float(v))
     med = float(np.median(times))
-    return {"method": det.name, "image": frame.name, "frame_shape": list(frame.shape), "repeats": repeats,
-            "threads": 1, "detections": len(first),
+    frame = frames[0]
+    return {"method": det.name, "image": frame.name if len(frames) == 1 else [f.name for f in frames],
+            "frame_shape": list(frame.shape), "repeats": repeats, "threads": 1, "detections": len(first),
             "ms_per_frame": {"median": round(med, 2), "min": round(min(times), 2), "max": round(max(times), 2)},
             "fps_median": round(1e3 / med, 2) if med > 0 else None,
             "parts_ms": {k: round(float(np.median(v)), 2) for k, v in sorted(parts.items())},
@@ -139,7 +145,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     d.add_argument("--model", default=None, help="a saved model of that method (default: train one, see above)")
     d.add_argument("--image", type=int, default=110, help="Cornell image id with depth (default 110)")
     d.add_argument("--root", default=None, help="Cornell-layout folder (default: grasplib.paths.cornell_root())")
-    d.add_argument("--repeats", type=int, default=20, help="timed repetitions (default 20)")
+    d.add_argument("--repeats", type=int, default=20, help="timed repetitions of each frame (default 20)")
+    d.add_argument("--sim", type=int, default=0, metavar="N",
+                   help="time the first N simulated novel-object images instead (trained on the training objects' "
+                        "images when no --model is given)")
     s = sub.add_parser("search", help="first-step, two-step and brute-force times on a real 640×480 RGB-D frame")
     s.add_argument("--model", default=str(DEFAULT_MODEL), help="a saved Jiang 2011 model (default: %(default)s)")
     s.add_argument("--image", type=int, default=110, help="Cornell image id with depth (default 110)")
@@ -155,25 +164,34 @@ def _run_detect(args: argparse.Namespace) -> int:
 
     if args.method not in detectors.names():
         raise UserError(f"unknown method {args.method!r}; known: {', '.join(detectors.names())}")
-    root = Path(args.root) if args.root else paths.cornell_root()
-    try:
-        frame = cornell.read_frame(root, args.image)
-    except (cornell.CornellFormatError, ValueError) as e:
-        raise UserError(str(e)) from None
+    if args.sim:
+        sim = evaluate.sim_frames()
+        frames = [f for f in sim if f.meta["split"] == "test"][: args.sim]
+        train = [f for f in sim if f.meta["split"] == "train"]
+        where, config = "the simulated training objects", detectors.get(args.method).dataset_config("sim")
+    else:
+        root = Path(args.root) if args.root else paths.cornell_root()
+        try:
+            frames = [cornell.read_frame(root, args.image)]
+        except (cornell.CornellFormatError, ValueError) as e:
+            raise UserError(str(e)) from None
+        train = None
+        where, config = paths.relative(root), detectors.get(args.method).dataset_config("cornell")
     if args.model:
         det = load_detector(Path(args.model))
         if det.name != args.method:
             raise UserError(f"{args.model} holds a model of {det.name!r}, not of --method {args.method!r}")
         trained_on = paths.relative(args.model)
     else:
-        cls = detectors.get(args.method)
-        train = [f for f in evaluate.read_folder(root) if f.meta.get("image_id") != args.image]
-        det = evaluate.train_frames(args.method, train, **cls.dataset_config("cornell"))
-        trained_on = f"{len(evaluate.labelled(train)[0])} other labelled images of {paths.relative(root)}"
-    reason = det.skip_reason(frame)
-    if reason is not None:
-        raise UserError(f"image {args.image} of {root}: {args.method} cannot use it ({reason})")
-    out = bench_detect(frame, det, args.repeats)
+        if train is None:
+            train = [f for f in evaluate.read_folder(root) if f.meta.get("image_id") != args.image]
+        det = evaluate.train_frames(args.method, train, **config)
+        trained_on = f"{len(evaluate.labelled(train)[0])} {'' if args.sim else 'other '}labelled images of {where}"
+    for frame in frames:
+        reason = det.skip_reason(frame)
+        if reason is not None:
+            raise UserError(f"image {frame.name} of {where}: {args.method} cannot use it ({reason})")
+    out = bench_detect(frames, det, args.repeats)
     out["model"] = trained_on
     print(json.dumps(out, sort_keys=True))
     return 0

@@ -40,3 +40,9 @@ def test_bench_detect_command_times_a_method_on_a_cornell_image():
     bad = subprocess.run([sys.executable, "-m", "grasplib", "bench", "detect", "--method", "no-such"],
                          capture_output=True, text=True)
     assert bad.returncode != 0 and "unknown method 'no-such'" in bad.stderr
+
+
+def test_bench_detect_times_every_frame_of_a_list():
+    frames = [_box_frame(), _box_frame()]
+    out = bench.bench_detect(frames, detectors.create("zhang2019-no-rf"), repeats=2)
+    assert out["image"] == ["1", "1"] and out["repeats"] == 2 and out["ms_per_frame"]["median"] > 0
