@@ -76,13 +76,21 @@ def test_eq6_weights_vanish_between_background_pixels_and_are_colour_distances_e
 
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("k,min_size", [(30.0, 1), (300.0, 5), (2000.0, 12)])
-def test_plain_weights_give_scikit_images_partition(seed, k, min_size):
-    skimage_seg = pytest.importorskip("skimage.segmentation")
+def test_plain_weights_give_the_slow_references_partition(seed, k, min_size):
     img = np.random.default_rng(seed).random((18, 23, 3)) * 255  # continuous: no tie between weights
+    ours = gs.segment(img, k, sigma=0, min_size=min_size)
+    np.testing.assert_array_equal(ours, slow_felzenszwalb(img, gs.colour_weights(img), k, min_size))
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("k,min_size", [(30.0, 1), (300.0, 5), (2000.0, 12)])
+def test_plain_weights_give_scikit_images_partition(seed, k, min_size):
+    # scikit-image is a test-only dependency: skipped where it is not installed
+    skimage_seg = pytest.importorskip("skimage.segmentation")
+    img = np.random.default_rng(seed).random((18, 23, 3)) * 255
     ours = gs.segment(img, k, sigma=0, min_size=min_size)
     theirs = skimage_seg.felzenszwalb(img / 255, scale=k, sigma=0, min_size=min_size)
     np.testing.assert_array_equal(ours, canonical(theirs))
-    np.testing.assert_array_equal(ours, slow_felzenszwalb(img, gs.colour_weights(img), k, min_size))
 
 
 def test_the_smoothing_is_scipys_gaussian_filter():
