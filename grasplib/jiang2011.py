@@ -171,9 +171,12 @@ class Jiang2011(Detector):
         """On the simulated dataset every variant keeps the wide 5–95 % size prior (two-step RGB-D's own default,
         10–90 %, was chosen on the real images' human labels): its physics labels span an object plus the
         labeller's margins and vary more in size, and on its development split a tighter prior (20–80 %) lost
-        accuracy (notebook 04). Its committed results and model were made with it."""
+        accuracy (notebook 04). Its committed results and model were made with it, and with rectangle sizes in
+        pixels (``metric_sizes=False``): its renders come from one camera model, so metric sizes would change them
+        only by rounding each frame's factor, and they are kept so until the simulated tables, the learning curve
+        and the sim-trained model are remade together."""
         super().dataset_config(dataset)
-        return {"size_quantiles": (0.05, 0.95)} if dataset == "sim" else {}
+        return {"size_quantiles": (0.05, 0.95), "metric_sizes": False} if dataset == "sim" else {}
 
     # ---------------------------------------------------------------- features
     def grid_scale(self, frame: Frame) -> int:
