@@ -100,8 +100,9 @@ def test_a_training_share_keeps_whole_objects_nested_and_the_test_set_whole(expo
     assert len(res["images"]) == 3
 
 
-def test_jiang_on_the_simulated_dataset_keeps_the_wide_size_prior(export, monkeypatch):
+def test_jiang_on_the_simulated_dataset_keeps_the_wide_size_prior_and_pixel_sizes(export, monkeypatch):
     # its physics labels vary more in size than human ones; its committed results and model were made with 5–95 %
+    # and with rectangle sizes in pixels
     seen = []
 
     class Stop(Exception):
@@ -116,4 +117,5 @@ def test_jiang_on_the_simulated_dataset_keeps_the_wide_size_prior(export, monkey
         evaluate.sim_holdout("jiang2011-two-step-rgbd", "general", root=export)
     with pytest.raises(Stop):
         evaluate.sim_holdout("oracle", "general", root=export)
-    assert seen == [("jiang2011-two-step-rgbd", {"size_quantiles": (0.05, 0.95)}), ("oracle", {})]
+    assert seen == [("jiang2011-two-step-rgbd", {"size_quantiles": (0.05, 0.95), "metric_sizes": False}),
+                    ("oracle", {})]
