@@ -1,4 +1,4 @@
-"""Labelling throughput on one core: physics trials per second and labelled images per minute (issue #3).
+"""Labelling throughput on one core: physics trials per second and labelled images per minute.
 
 Run: ``.venv/bin/python bench/bench_labelling.py [--scenes N]``. Prints one JSON object. Wall-clock figures depend
 on the machine and its load (printed beside them), so CPU-time rates are printed too; they are measured here,

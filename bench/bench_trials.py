@@ -1,4 +1,4 @@
-"""Wall time per single-object robot trial (issue #5 target: at most 2 s on one core), printed as JSON.
+"""Wall time per single-object robot trial (the target: at most 2 s on one core), printed as JSON.
 
 One trial of each graspable primitive with the centroid-axis detector and the full protocol (30 s hold), once with
 the trials' world (20 solver iterations) and once with the labelling's 50, so the speed-up and the agreement of

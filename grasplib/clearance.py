@@ -3,7 +3,7 @@
 A grasping rectangle says where the jaws close, not where the rest of the hand goes. On the way down, the open
 fingers sweep the columns beside the rectangle and the hand sweeps a wide box behind them; a mug's far wall, a
 plate's floor or the top of a tall neighbour in those columns stops the robot before it closes (in the robot
-trials of issue #5 this was the commonest failure of every detector, the physics-labelled oracle included).
+trials this was the commonest failure of every detector, the physics-labelled oracle included).
 
 This module checks a planned grasp against the scene's points, as a real system would check it against its point
 cloud, before any motion:

@@ -1,4 +1,4 @@
-"""The dataset build command (issue #3): a tiny build, kill-and-resume equality, Dask LocalCluster equality, and
+"""The dataset build command: a tiny build, kill-and-resume equality, Dask LocalCluster equality, and
 the Cornell export read back."""
 
 from __future__ import annotations

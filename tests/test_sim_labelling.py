@@ -1,4 +1,4 @@
-"""Physics labelling (issue #3): a box of known width is grasped across its narrow side and not across a side
+"""Physics labelling: a box of known width is grasped across its narrow side and not across a side
 wider than the gripper; the candidate sampler's antipodal pairs are across the graspable side; the same seed gives
 the same outcomes; Le 2010 grading rule."""
 

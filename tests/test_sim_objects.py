@@ -1,4 +1,4 @@
-"""The object catalogue (issue #3): size, categories, object-wise split, and every object resting on the table."""
+"""The object catalogue: size, categories, object-wise split, and every object resting on the table."""
 
 from __future__ import annotations
 

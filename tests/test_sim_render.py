@@ -1,4 +1,4 @@
-"""The simulated camera and sensor model (issue #3): projection ↔ intrinsics, metric depth, noise statistics,
+"""The simulated camera and sensor model: projection ↔ intrinsics, metric depth, noise statistics,
 missing readings, determinism."""
 
 from __future__ import annotations

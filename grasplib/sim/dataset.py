@@ -1,4 +1,4 @@
-"""``python -m grasplib dataset …``: build, export and check the physics-labelled simulated dataset (issue #3).
+"""``python -m grasplib dataset …``: build, export and check the physics-labelled simulated dataset.
 
 ``build`` samples and settles scenes, renders them, samples candidate rectangles and labels every one by gripper
 trials (:mod:`grasplib.sim.labelling`), confirms every provisional Good grade with more tries
@@ -50,7 +50,8 @@ class BuildPlan:
     """What a build makes: ``single`` single-object scenes and ``clutter`` scenes of 2–8 objects from ``seed``;
     candidate counts per object; ``rounds`` of extra candidates when an image lacks ``min_positives`` Good or
     ``min_negatives`` never-succeeding rectangles; ``clutter_test_share`` of clutter scenes made of test objects.
-    The default sizes leave a margin above issue #3's 320 / 80 images for scenes below the label quota.
+    The default sizes leave a margin above the 320 single / 80 clutter images wanted, for scenes below the label
+    quota.
     Rounds after the first sample only what is missing (antipodal pairs for positives, random for negatives)."""
 
     seed: int = 3

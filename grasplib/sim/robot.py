@@ -1,4 +1,4 @@
-"""The Franka Panda at the table and its eye-to-hand RGB-D camera (the robot of issue #5).
+"""The Franka Panda at the table and its eye-to-hand RGB-D camera (what the robot trials run).
 
 The arm is ``franka_panda/panda.urdf`` from ``pybullet_data``, 7-DOF and kinematically redundant like Zhang 2019's
 Baxter arm (§3.4, §4), its base mounted on the table edge. The end-effector (tool centre point, TCP) is the URDF's
