@@ -313,3 +313,11 @@ def test_candidate_training_adds_the_frames_own_labelled_candidates():
     more = detectors.create("zhang2019-rf", n_trees=4, candidate_training=True).fit(frames).summary
     assert more["positives"] + more["negatives"] > plain["positives"] + plain["negatives"]
     assert more["positives"] >= plain["positives"] and more["negatives"] >= plain["negatives"]
+
+
+@pytest.mark.parametrize("name", ["zhang2019-rf", "zhang2019-svm"])
+def test_the_offline_test_counts_the_labelled_rectangles_classified_right(name):
+    frames = [_scene(s) for s in range(3)]
+    det = detectors.create(name, seed=0).fit(frames)
+    right, total = Z.classified_right(det, [_scene(5)])
+    assert total == 4 and right == 4  # two positives across the box, two negatives
