@@ -85,8 +85,8 @@ def test_plain_weights_give_the_slow_references_partition(seed, k, min_size):
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("k,min_size", [(30.0, 1), (300.0, 5), (2000.0, 12)])
 def test_plain_weights_give_scikit_images_partition(seed, k, min_size):
-    # scikit-image is a test-only dependency: skipped where it is not installed
-    skimage_seg = pytest.importorskip("skimage.segmentation")
+    from skimage import segmentation as skimage_seg
+
     img = np.random.default_rng(seed).random((18, 23, 3)) * 255
     ours = gs.segment(img, k, sigma=0, min_size=min_size)
     theirs = skimage_seg.felzenszwalb(img / 255, scale=k, sigma=0, min_size=min_size)
@@ -94,7 +94,8 @@ def test_plain_weights_give_scikit_images_partition(seed, k, min_size):
 
 
 def test_the_smoothing_is_scipys_gaussian_filter():
-    ndimage = pytest.importorskip("scipy.ndimage")
+    from scipy import ndimage
+
     img = np.random.default_rng(1).random((30, 40, 3)) * 255
     ours = gs.smooth(img, 0.8)
     theirs = ndimage.gaussian_filter(img, sigma=[0.8, 0.8, 0])
