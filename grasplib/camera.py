@@ -43,14 +43,7 @@ class Intrinsics:
         """Intrinsics from a ``3×3`` camera matrix ``[[fx, s, cx], [0, fy, cy], [0, 0, 1]]`` (zero skew ``s``, as
         the pinhole model here assumes). Raises ``ValueError`` naming ``where`` for another shape, a non-finite or
         non-positive focal length, a skew or a last row other than ``0 0 1``."""
-        try:
-            m = np.asarray(K, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"{where}: not a matrix of numbers") from None
-        if m.shape != (3, 3):
-            raise ValueError(f"{where}: a camera matrix is 3×3, got shape {m.shape}")
-        if not np.all(np.isfinite(m)):
-            raise ValueError(f"{where}: the camera matrix holds a non-finite value")
+        m = _finite_matrix(K, (3, 3), "a camera matrix", where)
         if not np.allclose(m[2], [0.0, 0.0, 1.0]) or abs(m[1, 0]) > 1e-9:
             raise ValueError(f"{where}: a camera matrix's last row is 0 0 1 and its [1, 0] entry 0, got {m.tolist()}")
         if abs(m[0, 1]) > 1e-6 * abs(m[0, 0]):
@@ -60,17 +53,23 @@ class Intrinsics:
         return cls(float(m[0, 0]), float(m[1, 1]), float(m[0, 2]), float(m[1, 2]), int(width), int(height))
 
 
+def _finite_matrix(M, shape: tuple[int, int], what: str, where: str) -> np.ndarray:
+    """``M`` as a float array of ``shape`` with finite entries; ``ValueError`` naming ``where`` otherwise."""
+    try:
+        m = np.asarray(M, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: not a matrix of numbers") from None
+    if m.shape != shape:
+        raise ValueError(f"{where}: {what} is {shape[0]}×{shape[1]}, got shape {m.shape}")
+    if not np.all(np.isfinite(m)):
+        raise ValueError(f"{where}: {what} holds a non-finite value")
+    return m
+
+
 def rigid_transform(T, where: str = "the transform", tol: float = 1e-4) -> np.ndarray:
     """``T`` as a ``4×4`` float array after checking it is a rigid transform (rotation with determinant +1,
     orthonormal within ``tol``, last row ``0 0 0 1``); ``ValueError`` naming ``where`` otherwise."""
-    try:
-        m = np.asarray(T, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: not a matrix of numbers") from None
-    if m.shape != (4, 4):
-        raise ValueError(f"{where}: a rigid transform is 4×4, got shape {m.shape}")
-    if not np.all(np.isfinite(m)):
-        raise ValueError(f"{where}: the transform holds a non-finite value")
+    m = _finite_matrix(T, (4, 4), "a rigid transform", where)
     if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], atol=tol):
         raise ValueError(f"{where}: the last row of a rigid transform is 0 0 0 1, got {m[3].tolist()}")
     R = m[:3, :3]

@@ -17,10 +17,8 @@ from grasplib.features import jiang as J
 from grasplib.frame import Frame
 
 ROOT = paths.cornell_root()
-TRAIN_IDS = (100, 102, 106, 110)  # four objects with depth
-TEST_ID = 122
-SMALL = {"mining_rounds": 1, "Cs": (1e-4, 1e-3), "random_negatives": 10, "jitter_negatives": 5,
-         "mined_per_image": 15, "top": 30}
+TEST_ID = 122  # the test frame of the shared cornell_frames fixture (tests/conftest.py)
+SMALL = jiang2011.Jiang2011.quick_config()
 UP = 1.7
 
 
@@ -39,14 +37,14 @@ def upsampled(frame: Frame, f: float) -> Frame:
                    positives=px(frame.positives), negatives=px(frame.negatives), background=None, object_ids=None)
 
 
-@pytest.fixture(scope="module")
-def frames():
-    return [cornell.read_frame(ROOT, i) for i in TRAIN_IDS], cornell.read_frame(ROOT, TEST_ID)
+@pytest.fixture
+def frames(cornell_frames):
+    return cornell_frames
 
 
-@pytest.fixture(scope="module")
-def rgbd(frames):
-    return detectors.create("jiang2011-two-step-rgbd", **SMALL).fit(frames[0])
+@pytest.fixture
+def rgbd(small_rgbd):
+    return small_rgbd
 
 
 def test_the_downsampling_factor_is_the_nearest_integer_to_the_resolution_ratio():
