@@ -55,7 +55,7 @@ Protocol choices (each stated in the model file's metadata):
 * **Depth kind.** An RGB-D model records whether its training depth was range (the Cornell ``d.tiff`` files) or z
   along the axis (point clouds, renders) and converts a frame of the other kind before its features
   (``Frame.depth_as``): the absolute depth statistics differ by about 1 % at the objects, enough to change the top
-  rectangle of 38 of the 49 real images (notebook 04; 42 with the earlier size prior).
+  rectangle of most real images (notebook 04 counts them).
 """
 
 from __future__ import annotations
