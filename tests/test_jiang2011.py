@@ -13,7 +13,7 @@ from grasplib import rectangles as rect
 from grasplib.datasets import cornell
 
 ROOT = paths.cornell_root()
-TEST_ID = 122  # the test frame of the shared cornell_frames fixture (tests/conftest.py)
+TEST_ID = 122  # the test frame of the shared cornell_frames fixture (conftest.py)
 SMALL = jiang2011.Jiang2011.quick_config()
 
 

@@ -17,7 +17,7 @@ from grasplib.features import jiang as J
 from grasplib.frame import Frame
 
 ROOT = paths.cornell_root()
-TEST_ID = 122  # the test frame of the shared cornell_frames fixture (tests/conftest.py)
+TEST_ID = 122  # the test frame of the shared cornell_frames fixture (conftest.py)
 SMALL = jiang2011.Jiang2011.quick_config()
 UP = 1.7
 
