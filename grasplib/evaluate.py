@@ -249,6 +249,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict", action="store_true",
                    help="stop at the first test image that cannot be read or used (default: skip it, warn, and "
                         "list it under 'unreadable' with the problem; malformed training images always stop)")
+    p.add_argument("--config", action="append", metavar="KEY=VALUE",
+                   help="a constructor keyword of the method, over its own and its dataset's configuration (repeat "
+                        "for several; VALUE read as JSON), e.g. --config metric_sizes=false; recorded in the JSON")
     p.add_argument("--train-share", type=float, default=1.0, metavar="F",
                    help="with --sim or --split: train on a seeded random share F of the training objects (a "
                         "learning curve; default 1)")
@@ -286,9 +289,11 @@ def object_share(frames: list[Frame], objects: list, share: float, seed: int = 0
 
 
 def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 0,
-             point_threshold: float = POINT_THRESHOLD_PX, train_share: float = 1.0, inner: int = 0) -> dict:
+             point_threshold: float = POINT_THRESHOLD_PX, train_share: float = 1.0, inner: int = 0,
+             config: dict | None = None) -> dict:
     """k-fold cross-validation of ``method`` over the images of ``root`` listed in ``split_file``; with
     ``train_share`` < 1 each fold trains on that share of its training objects (:func:`object_share`).
+    ``config`` (constructor keywords, over the method's Cornell configuration) is recorded in the result.
 
     With ``inner`` = k' ≥ 2 the held-out folds are never touched: inside each fold's *training* images an
     object-wise k'-fold (:func:`grasplib.datasets.splits.object_wise`, seed 0) trains on k' − 1 parts and tests on
@@ -325,7 +330,8 @@ def crossval(method: str, root: Path | str, split_file: Path | str, seed: int = 
             jobs = [(None, ids, sorted(int(i) for i in test_ids))]
         for j, tr, te in jobs:
             train = object_share([frames[i] for i in tr], [object_ids.get(i) for i in tr], train_share, seed)
-            det = train_frames(method, train, seed=seed, **detectors.get(method).dataset_config("cornell"))
+            det = train_frames(method, train, seed=seed, **{**detectors.get(method).dataset_config("cornell"),
+                                                             **(config or {})})
             res = evaluate_frames(det, [frames[i] for i in te], point_threshold, per_image=True)
             where = {"fold": k} if j is None else {"fold": k, "inner_fold": j}
             out["folds"].append({**where, "train_images": len(train), "test_images": len(te),
@@ -369,7 +375,7 @@ def sim_frames(root: Path | str | None = None, kind: str = "single") -> list[Fra
 
 def sim_holdout(method: str, training: str = "general", kind: str = "single", root: Path | str | None = None,
                 seed: int = 0, point_threshold: float = POINT_THRESHOLD_PX, save_model: Path | str | None = None,
-                train_share: float = 1.0) -> dict:
+                train_share: float = 1.0, config: dict | None = None) -> dict:
     """Table I on the simulated dataset: train on the images of the *train* objects, test on the images of the
     novel *test* objects (the object-wise split committed with the catalogue).
 
@@ -407,7 +413,7 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
            "categories_without_training": without,
            "test_images_without_training": sum(f.meta["category"] in without for f in test),
            "folds": [], "images": []}
-    config = detectors.get(method).dataset_config("sim")
+    config = {**detectors.get(method).dataset_config("sim"), **(config or {})}
     for k, (name, tr, te) in enumerate(jobs):
         det = train_frames(method, tr, seed=seed, **config)
         if save_model:
@@ -428,9 +434,34 @@ def sim_holdout(method: str, training: str = "general", kind: str = "single", ro
     return out
 
 
+def parse_config(items: list[str] | None) -> dict:
+    """``KEY=VALUE`` pairs (``--config``) as constructor keywords; a value is read as JSON (``false``, ``6``,
+    ``[0.1, 0.9]``) and otherwise kept as a string. ``UserError`` for an item without ``=``."""
+    out = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise UserError(f"--config takes KEY=VALUE, got {item!r}")
+        try:
+            v = json.loads(value)
+        except ValueError:
+            v = value
+        out[key] = tuple(v) if isinstance(v, list) else v
+    return out
+
+
+def _with_config(result: dict, config: dict) -> dict:
+    return {**result, "config": config} if config else result
+
+
 def run(args: argparse.Namespace) -> int:
     if args.method not in detectors.names():
         raise UserError(f"unknown method {args.method!r}; known: {', '.join(detectors.names())}")
+    config = parse_config(args.config)
+    try:  # refused here, before any image is read, if the method takes no such keyword
+        detectors.create(args.method, seed=args.seed, **config)
+    except TypeError as e:
+        raise UserError(f"--config: {args.method} does not take it ({e})") from None
     if args.repeats < 1:
         raise UserError(f"--repeats needs at least 1 run, got {args.repeats}")
     if args.repeats > 1 and not args.split:
@@ -438,8 +469,9 @@ def run(args: argparse.Namespace) -> int:
     if args.sim:
         if args.train or args.test or args.split:
             raise UserError("--sim excludes --train/--test/--split")
-        _emit(sim_holdout(args.method, args.training, args.kind, args.root, args.seed, args.point_threshold,
-                          args.save_model, args.train_share), args.out)
+        _emit(_with_config(sim_holdout(args.method, args.training, args.kind, args.root, args.seed,
+                                       args.point_threshold, args.save_model, args.train_share, config), config),
+              args.out)
         return 0
     if args.inner and not args.split:
         raise UserError("--inner needs --split (and --root)")
@@ -449,8 +481,8 @@ def run(args: argparse.Namespace) -> int:
         if args.inner and args.inner < 2:
             raise UserError(f"--inner needs at least 2 folds, got {args.inner}")
         runs = [crossval(args.method, args.root, args.split, args.seed + r, args.point_threshold, args.train_share,
-                         args.inner) for r in range(args.repeats)]
-        _emit(runs[0] if args.repeats == 1 else repeated(runs), args.out)
+                         args.inner, config) for r in range(args.repeats)]
+        _emit(_with_config(runs[0] if args.repeats == 1 else repeated(runs), config), args.out)
         return 0
     if not args.train or not args.test:
         raise UserError("give --train DIR (one or more) and --test DIR, or --split FILE --root DIR")
@@ -465,12 +497,12 @@ def run(args: argparse.Namespace) -> int:
     test = iter_folder(args.test, strict=args.strict)  # streamed: read, detected and dropped one at a time
     if not train:
         raise UserError(f"no labelled training image in {', '.join(args.train)}")
-    det = detectors.create(args.method, seed=args.seed)
+    det = detectors.create(args.method, seed=args.seed, **config)
     try:
         det.fit(train)
     except FrameError as e:
         raise UserError(f"training {args.method} failed: {e}") from None
-    result = {"method": args.method, "seed": args.seed,
+    result = {"method": args.method, "seed": args.seed, **({"config": config} if config else {}),
               "train": [paths.relative(d) for d in args.train], "test": paths.relative(args.test),
               "train_images": len(train), "train_images_unlabelled": n_train_unlabelled,
               "train_skipped": getattr(det, "summary", {}).get("skipped", {}),

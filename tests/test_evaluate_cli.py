@@ -236,3 +236,16 @@ def test_a_folder_of_jacquard_views_is_evaluated_and_a_bad_view_is_skipped_and_n
     empty.mkdir()
     with pytest.raises(evaluate.UserError, match="no Cornell image .* and no Jacquard view"):
         list(evaluate.iter_folder(empty))
+
+
+def test_config_keywords_reach_the_method_and_are_recorded(folders):
+    train, test = folders
+    out = _run("evaluate", "--method", "random-candidate", "--train", str(train), "--test", str(test),
+               "--config", "n=7")
+    assert out.returncode == 0, out.stderr
+    assert json.loads(out.stdout)["config"] == {"n": 7}
+    bad = _run("evaluate", "--method", "random-candidate", "--train", str(train), "--test", str(test),
+               "--config", "no_such_knob=1")
+    assert bad.returncode != 0 and "--config" in bad.stderr and "no_such_knob" in bad.stderr
+    malformed = _run("evaluate", "--method", "oracle", "--train", str(train), "--test", str(test), "--config", "n")
+    assert malformed.returncode != 0 and "KEY=VALUE" in malformed.stderr
