@@ -36,8 +36,7 @@ def test_inner_folds_test_each_training_image_of_each_fold_once_and_never_a_held
 
 
 def test_inner_needs_a_split_and_two_folds():
-    args = argparse.Namespace(method="oracle", sim=False, split=None, root=None, train=None, test=None,
-                                       inner=3, train_share=1.0, repeats=1)
+    args = _parse("--method", "oracle", "--inner", "3")
     with pytest.raises(UserError, match="--inner needs --split"):
         evaluate.run(args)
     args.split, args.root, args.inner = str(SPLIT), str(ROOT), 1
