@@ -119,8 +119,18 @@ class Segmentation:
 # ---------------------------------------------------------------------------------------------- which source
 
 
-def _has_background_depth(frame: Frame) -> bool:
+def has_background_depth(frame: Frame) -> bool:
+    """Whether ``frame`` and its empty-scene background both have depth (what :func:`background_subtraction`
+    needs)."""
     return frame.background is not None and frame.background.depth is not None and frame.depth is not None
+
+
+def background_subtraction(frame: Frame, threshold: float) -> np.ndarray:
+    """The raw depth background subtraction (Zhang 2019 Eq. 6): pixels ``H×W`` bool nearer than the empty scene by
+    more than ``threshold`` metres, both readings valid; the two depths compared in the frame's own kind."""
+    bg, d = frame.background.depth_as(frame.depth_kind), frame.depth
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(bg) & np.isfinite(d) & (bg - d > threshold)
 
 
 def _has_background_rgb(frame: Frame) -> bool:
@@ -130,7 +140,7 @@ def _has_background_rgb(frame: Frame) -> bool:
 def available_sources(frame: Frame) -> list[str]:
     """The sources of :data:`SOURCES` that ``frame`` has the inputs for, in :func:`segment`'s order."""
     have = {
-        "background-depth": _has_background_depth(frame),
+        "background-depth": has_background_depth(frame),
         "object-ids": frame.object_ids is not None,
         "plane+colour": frame.depth is not None and _has_background_rgb(frame),
         "plane": frame.depth is not None,
@@ -179,10 +189,7 @@ def segment(frame: Frame, method: str = "auto", config: SegmentationConfig = DEF
         raise FrameError(f"frame {frame.name!r}: {skip_reason(frame, method)}")
     detail: dict = {}
     if source == "background-depth":
-        bg, d = frame.background.depth_as(frame.depth_kind), frame.depth  # the same kind (renders: both z)
-        with np.errstate(invalid="ignore"):
-            mask = np.isfinite(bg) & np.isfinite(d) & (bg - d > config.background_depth_m)
-        mask = _open(mask)
+        mask = _open(background_subtraction(frame, config.background_depth_m))
     elif source == "object-ids":
         mask = np.asarray(frame.object_ids) > 0
     elif source == "colour":

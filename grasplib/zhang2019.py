@@ -114,11 +114,8 @@ def clean_mask(mask: np.ndarray, config: ZhangConfig) -> np.ndarray:
 
 def object_mask(frame: Frame, config: ZhangConfig) -> tuple[np.ndarray, str]:
     """Algorithm 1 steps 1–3: the cleaned object mask ``H×W`` bool and its source (module docstring)."""
-    if frame.background is not None and frame.background.depth is not None and frame.depth is not None:
-        bg = frame.background.depth_as(frame.depth_kind)
-        with np.errstate(invalid="ignore"):
-            raw = np.isfinite(bg) & np.isfinite(frame.depth) & (bg - frame.depth > config.background_depth_m)
-        source = "background-depth"
+    if segmentation.has_background_depth(frame):
+        raw, source = segmentation.background_subtraction(frame, config.background_depth_m), "background-depth"
     else:
         seg = segmentation.segment(frame)
         raw, source = seg.mask, seg.source
@@ -234,7 +231,7 @@ class Zhang2019(Detector):
 
     def skip_reason(self, frame: Frame) -> str | None:
         reason = super().skip_reason(frame)
-        if reason is None and not (frame.background is not None and frame.background.depth is not None):
+        if reason is None and not segmentation.has_background_depth(frame):
             reason = segmentation.skip_reason(frame)
         return reason
 
