@@ -351,7 +351,11 @@ def _exponents(degree: int) -> list[tuple[int, int]]:
 def _poly_design(u: np.ndarray, v: np.ndarray, degree: int, shape: tuple[int, int]) -> np.ndarray:
     """Monomials ``u^i v^j`` (``i + j <= degree``) of pixel coordinates scaled to [-1, 1], ``(N, terms)``."""
     su, sv = _scaled(u, v, shape)
-    return np.column_stack([su**i * sv**j for i, j in _exponents(degree)])
+    pu, pv = [np.ones_like(su)], [np.ones_like(sv)]
+    for _ in range(degree):  # the powers by products: a float power per monomial costs more than the fit
+        pu.append(pu[-1] * su)
+        pv.append(pv[-1] * sv)
+    return np.column_stack([pu[i] * pv[j] for i, j in _exponents(degree)])
 
 
 def _poly_image(coef: np.ndarray, degree: int, shape: tuple[int, int]) -> np.ndarray:
