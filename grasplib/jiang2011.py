@@ -513,6 +513,17 @@ class Jiang2011(Detector):
         corners = rect.centre_to_corners(self._to_centre(prep, cands)) if len(scores) else np.zeros((0, 4, 2))
         return Detections(corners=corners, scores=np.asarray(scores, float), meta={"grid_scale": prep.scale})
 
+    def score_rectangles(self, frame: Frame, params: np.ndarray) -> np.ndarray:
+        """The learnt score of given rectangles ``params`` ``(N, 5)`` (centre form, frame pixels): the second
+        step's for a two-step model, the first step's otherwise, each rectangle snapped to the nearest of the
+        model's orientations as the search sees it; ``-inf`` for one that leaves the image (or the grid)."""
+        self._require_fitted()
+        self._check_frame(frame)
+        prep = self._prepare(frame)
+        X1, X2, ok = self._featurise(prep, np.asarray(params, float).reshape(-1, 5), advanced=self.two_step)
+        s = ((X2 - self.mu2) / self.sigma2) @ self.w2 if self.two_step else X1 @ self.w1.ravel()
+        return np.where(ok, s, -np.inf)
+
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
         arrays = {"edges": self.edges, "w1": self.w1, "sigma1": self.sigma1,
                   "n_range": np.array(self.n_range), "m_range": np.array(self.m_range)}

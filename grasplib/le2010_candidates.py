@@ -249,3 +249,31 @@ def triples(frame: Frame, config: CandidateConfig = DEFAULT, contacts: Contacts 
     jaw = np.maximum(np.hypot(*(c[:, 1] - c[:, 0]).T), cfg.jaw_fraction * length)
     params, corners = _rectangles(c[:, 2], mid, jaw)
     return Candidates(c, P[t] if len(t) else np.zeros((0, 3, 3)), params, corners, meta)
+
+
+def pair_candidates(frame: Frame, contacts, config: CandidateConfig = DEFAULT) -> Candidates:
+    """Given contact pairs ``(N, 2, 2)`` (pixels) as :func:`pairs` makes its candidates: their 3-D points (the
+    nearest depth within ``contact_window_px``) and equivalent rectangles."""
+    c = np.asarray(contacts, float).reshape(-1, 2, 2)
+    near = le_features.nearest_depth_map(le_features.depth_z(frame, "Le 2010's candidates"),
+                                         config.contact_window_px)
+    P = le_features.contact_points(near, frame.K, c.reshape(-1, 2)).reshape(-1, 2, 3)
+    params, corners = _rectangles(c[:, 0], c[:, 1], config.jaw_fraction * np.hypot(*(c[:, 1] - c[:, 0]).T))
+    return Candidates(c, P, params, corners, {})
+
+
+def executed_params(cands: Candidates, fx: float, margin_m: float | None = None) -> np.ndarray:
+    """The pairs' rectangles ``(N, 5)`` as the parallel gripper executes them: opened by ``margin_m`` (default the
+    simulated dataset's antipodal margin, :class:`grasplib.candidates.CandidateConfig`) beyond each contact, in
+    pixels at the contacts' mean depth, so that the plates close onto the contacts rather than land on them."""
+    from .candidates import CandidateConfig
+
+    params = np.array(cands.params, float).reshape(-1, 5)
+    if len(params) == 0:
+        return params
+    margin = CandidateConfig().margin if margin_m is None else float(margin_m)
+    with np.errstate(invalid="ignore"):
+        z = np.nanmean(np.asarray(cands.points, float)[:, :, 2], axis=1)
+    params[:, 3] += 2 * margin * fx / z
+    return params
+
