@@ -2,7 +2,9 @@
 
 * ``le2010-ndcg``: contact pairs for the Panda's parallel jaw (:func:`grasplib.le2010_candidates.pairs`), their
   §IV features (:mod:`grasplib.features.le`), ranked by the linear structural SVM that optimises NDCG@10 (§V-B,
-  :class:`grasplib.learn.ndcg_svm.NDCGStructSVM`): one query per training frame, its graded candidates.
+  :class:`grasplib.learn.ndcg_svm.NDCGStructSVM`): one query per training frame, its graded candidates; tied
+  grades take the ideal ranking the model itself prefers as their ground truth (``ties="latent"``, chosen over
+  the average of the ideal rankings on the training scenes' cross-validation, :mod:`grasplib.le2010_offline`).
 * ``le2010-accuracy``: the same candidates and features, ranked by a linear SVM trained for classification accuracy
   (scikit-learn's ``LinearSVC``, squared hinge): Good and Very Good (grades 1, 2) against Bad (0), the paper's
   "optimize classification accuracy" column. It ranks by its decision function.
@@ -192,10 +194,13 @@ class Le2010(Detector):
         return det
 
 
-def learn_ndcg(queries: list[tuple[np.ndarray, np.ndarray]], C: float) -> tuple[np.ndarray, float, dict]:
-    """The NDCG@10 structural SVM on ``queries``: ``(coef, 0, summary)`` (a ranking has no intercept)."""
-    svm = NDCGStructSVM(C=C, k=10).fit(queries)
-    return svm.coef_, 0.0, {"iterations": svm.n_iter_, "converged": bool(svm.converged_),
+def learn_ndcg(queries: list[tuple[np.ndarray, np.ndarray]], C: float, ties: str = "latent"
+               ) -> tuple[np.ndarray, float, dict]:
+    """The NDCG@10 structural SVM on ``queries`` (``ties``: its ground truth of tied grades,
+    :mod:`grasplib.learn.ndcg_svm`): ``(coef, 0, summary)`` (a ranking has no intercept)."""
+    svm = NDCGStructSVM(C=C, k=10, ties=ties).fit(queries)
+    return svm.coef_, 0.0, {"rounds": len(svm.outer_), "iterations": [r["iterations"] for r in svm.outer_],
+                            "converged": bool(all(r["converged"] for r in svm.outer_)),
                             "queries_without_positive": svm.n_skipped_}
 
 

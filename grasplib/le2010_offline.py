@@ -9,9 +9,11 @@ Protocol (every result file carries it under ``protocol``):
 * **Features**: :mod:`grasplib.features.le` of each labelled candidate on the exported frame (the image the
   detectors see), standardised on the training rows.
 * **Learners**, the detectors' own (:mod:`grasplib.le2010`): ``accuracy`` (a linear SVM, Good or Very Good against
-  Bad) and ``ndcg`` (the NDCG@10 structural SVM); and ``jiang2011`` (Table II's previous method, here Jiang's
-  SVM-rank, the committed two-step RGB-D model trained on the same simulated training objects' rectangles),
-  scoring each pair's executed rectangle with its own features. Each learner's ``C`` is chosen from
+  Bad) and ``ndcg`` (the NDCG@10 structural SVM, tied grades by the latent ideal ranking), with ``ndcg-average``
+  (the same with the average of the ideal rankings as ground truth: the convex form, for comparison); and
+  ``jiang2011`` (Table II's previous method, here Jiang's SVM-rank, the committed two-step RGB-D model trained on
+  the same simulated training objects' rectangles), scoring each pair's executed rectangle with its own features.
+  Each learner's ``C`` is chosen from
   :data:`C_GRID` by 3-fold cross-validation over the training objects (a fold holds out whole objects), each by its
   own objective: classification accuracy for ``accuracy``, NDCG@10 for ``ndcg``.
 * **Measures** on the test scenes: NDCG@10 of each scene's candidates ranked by the score (gain ``2^g − 1``,
@@ -38,7 +40,7 @@ from . import le2010, metrics, paths
 from .features import le as le_features
 
 C_GRID = (0.01, 0.1, 1.0, 10.0)
-LEARNERS = ("accuracy", "ndcg")
+LEARNERS = ("accuracy", "ndcg", "ndcg-average")
 BOOTSTRAP = 2000
 OUT = paths.DATA / "results" / "le2010_ranking_{hand}.json"
 PAPER = {"table1": {"accuracy": {"accuracy": 93.67, "ndcg@10": 83.27}, "ndcg": {"accuracy": 91.43, "ndcg@10": 88.52}},
@@ -119,11 +121,11 @@ def fit(learner: str, train: list[Query], C: float, seed: int = 0) -> tuple[np.n
     """``(mean, scale, coef, intercept, threshold)`` of ``learner`` on ``train``."""
     mu, sd = le2010.standardiser(np.concatenate([q.X for q in train]))
     qs = [((q.X - mu) / sd, q.g) for q in train]
-    if learner == "ndcg":
-        coef, b, _ = le2010.learn_ndcg(qs, C)
+    if learner.startswith("ndcg"):
+        coef, b, _ = le2010.learn_ndcg(qs, C, "average" if learner == "ndcg-average" else "latent")
     else:
         coef, b, _ = le2010.learn_accuracy(qs, C, seed)
-    if learner == "ndcg":
+    if learner.startswith("ndcg"):
         s = np.concatenate([X @ coef for X, _ in qs])
         threshold = best_threshold(s, np.concatenate([g >= 1 for _, g in qs]))
     else:
@@ -155,7 +157,7 @@ def choose_C(learner: str, train: list[Query], grid=C_GRID, k: int = 3) -> tuple
             te = [train[i] for i in folds[j]]
             model = fit(learner, tr, C)
             m = measure(te, predict(model, te), model[4])
-            vals.append(m["ndcg@10"] if learner == "ndcg" else m["accuracy"])
+            vals.append(m["ndcg@10"] if learner.startswith("ndcg") else m["accuracy"])
         cv[str(C)] = round(float(np.mean(vals)), 4)
     best = max(grid, key=lambda C: (cv[str(C)], -C))  # ties: the smaller C, the stronger regularisation
     return best, cv

@@ -13,6 +13,7 @@ from grasplib.learn.ndcg_svm import (
     brute_force_most_violated,
     ground_truth_feature,
     joint_feature,
+    latent_ground_truth,
     most_violated,
     ndcg_at_k,
     ndcg_loss,
@@ -90,7 +91,7 @@ def test_training_on_separable_queries_ranks_them_almost_perfectly():
 def test_primal_dual_bookkeeping_of_the_cutting_plane_method():
     queries = planted_queries(noise=0.5, seed=2)
     C, eps = 5.0, 1e-3
-    model = NDCGStructSVM(C=C, k=5, epsilon=eps).fit(queries)
+    model = NDCGStructSVM(C=C, k=5, epsilon=eps, ties="average").fit(queries)
     h = model.history_
     assert model.converged_ and model.n_iter_ == len(h) > 1
     primal, dual = np.array([x["primal"] for x in h]), np.array([x["dual"] for x in h])
@@ -104,22 +105,62 @@ def test_primal_dual_bookkeeping_of_the_cutting_plane_method():
     hinge = np.mean([most_violated(w, X, g, 5)[1] for X, g in queries])
     assert model.primal_ == pytest.approx(0.5 * w @ w + C * hinge, rel=1e-9)
     # an iteration budget too small is reported, not hidden
-    short = NDCGStructSVM(C=C, k=5, epsilon=eps, max_iter=2).fit(queries)
+    short = NDCGStructSVM(C=C, k=5, epsilon=eps, max_iter=2, ties="average").fit(queries)
     assert not short.converged_ and short.n_iter_ == 2 and short.gap_ > C * eps
 
 
 def test_fits_are_deterministic_and_ignore_the_order_of_candidates():
     queries = planted_queries(noise=0.3, seed=5)
-    a = NDCGStructSVM(C=2.0, epsilon=1e-5).fit(queries)
-    b = NDCGStructSVM(C=2.0, epsilon=1e-5).fit(queries)
+    a = NDCGStructSVM(C=2.0, epsilon=1e-5, ties="average").fit(queries)
+    b = NDCGStructSVM(C=2.0, epsilon=1e-5, ties="average").fit(queries)
     assert np.array_equal(a.coef_, b.coef_) and a.history_ == b.history_
+    la, lb = (NDCGStructSVM(C=2.0, epsilon=1e-5).fit(queries) for _ in range(2))
+    assert np.array_equal(la.coef_, lb.coef_) and la.outer_ == lb.outer_
     # shuffled candidates: the same problem, so the same optimum w*; P is 1-strongly convex, so each ε-optimal fit
     # lies within sqrt(2·gap) of w*
     rng = np.random.default_rng(0)
     shuffled = [(X[p], g[p]) for X, g in queries for p in [rng.permutation(len(g))]]
-    c = NDCGStructSVM(C=2.0, epsilon=1e-5).fit(shuffled)
+    c = NDCGStructSVM(C=2.0, epsilon=1e-5, ties="average").fit(shuffled)
     assert a.converged_ and c.converged_
     assert np.linalg.norm(a.coef_ - c.coef_) <= np.sqrt(2 * a.gap_) + np.sqrt(2 * c.gap_)
+
+
+def tied_queries(n_queries=16, n=40, d=6, seed=0):
+    """Queries like graded grasp candidates: a third of each one's items tied at Good, ranked by a hidden score
+    plus noise."""
+    rng = np.random.default_rng(seed)
+    w_true = rng.standard_normal(d)
+    out = []
+    for _ in range(n_queries):
+        X = rng.standard_normal((n, d))
+        s = X @ w_true + 0.8 * rng.standard_normal(n)
+        out.append((X, (s > np.quantile(s, 2 / 3)).astype(int)))
+    return out
+
+
+def latent_objective(w, queries, C, k=10):
+    """``½‖w‖² + C·mean_q max_π [Δ + w·(ψ(π) − ψ*(w))]`` by brute force over the oracle's ranking."""
+    hinge = []
+    for X, g in queries:
+        order, _ = most_violated(w, X, g, k)
+        hinge.append(ndcg_loss(g, order, k) + w @ (joint_feature(X, order, k) - latent_ground_truth(X, g, w, k)))
+    return 0.5 * w @ w + C * float(np.mean(hinge))
+
+
+def test_latent_ties_lower_the_objective_round_by_round():
+    train = tied_queries(seed=1)
+    average = NDCGStructSVM(C=1.0, ties="average").fit(train)
+    latent = NDCGStructSVM(C=1.0).fit(train)
+    objectives = [r["objective"] for r in latent.outer_]
+    assert len(objectives) > 1 and all(r["converged"] for r in latent.outer_)
+    # CCCP: each round no higher than the last (up to the inner solve's tolerance), the best one kept
+    assert all(b <= a + latent.C * latent.epsilon for a, b in zip(objectives, objectives[1:], strict=False))
+    assert objectives[-1] < objectives[0]
+    # its first round is the average's problem, so it starts where the average ends
+    assert objectives[0] == pytest.approx(latent_objective(average.coef_, train, latent.C), rel=1e-9)
+    assert latent_objective(latent.coef_, train, latent.C) == pytest.approx(min(objectives), rel=1e-9)
+    # the latent objective is the average's with the best ideal ranking in place of the mean one: never above it
+    assert min(objectives) <= average.primal_ + 1e-9
 
 
 def test_queries_without_a_positive_grade_are_skipped():
@@ -152,3 +193,12 @@ def test_bad_hyperparameters_raise():
         NDCGStructSVM(C=0.0).fit(planted_queries(n_queries=2))
     with pytest.raises(ValueError, match="positive grade"):
         most_violated(np.zeros(2), np.ones((3, 2)), np.zeros(3, int))
+
+
+def test_the_latent_ground_truth_is_the_ideal_ranking_the_weights_prefer():
+    rng = np.random.default_rng(4)
+    X, g, w = rng.standard_normal((6, 3)), np.array([1, 0, 1, 2, 1, 0]), rng.standard_normal(3)
+    ideal = [p for p in itertools.permutations(range(6)) if ndcg_loss(g, p, 4) == pytest.approx(0.0)]
+    best = max(w @ joint_feature(X, p, 4) for p in ideal)
+    assert w @ latent_ground_truth(X, g, w, 4) == pytest.approx(best)
+    assert w @ latent_ground_truth(X, g, w, 4) >= w @ ground_truth_feature(X, g, 4) - 1e-12

@@ -11,10 +11,18 @@ The model
 The loss
     ``Δ_q(π) = 1 − NDCG@k(π)``, gain ``2^g − 1``, discount ``1/log2(1 + r)`` (:func:`grasplib.metrics.ndcg_at_k`).
     Ground truth with tied grades (the paper is silent): the ideal rankings differ only inside blocks of equal
-    grade, so ``ψ̄_q`` is their *average*, every item of a block weighted by the mean ``A`` over the block's
-    positions. This keeps the problem convex, makes the fit independent of the order of candidates within a query,
-    and gives ``H_q(w) ≥ 0`` below. A query with no positive grade has every ranking at NDCG 0: it carries no
-    ranking information and is left out (``n_skipped_``).
+    grade. ``ties="average"`` takes ``ψ̄_q`` as their *average*, every item of a block weighted by the mean ``A``
+    over the block's positions: the problem is convex and independent of the order of candidates, but an ideal
+    ranking then has a positive hinge unless ``w`` scores a whole block alike — the loss pulls tied candidates'
+    scores together, which on graded grasp candidates (blocks of a dozen Good ones) costs ranking quality.
+    ``ties="latent"`` (the default) takes the ideal ranking that the current ``w`` itself ranks best — grades
+    first, ties by ``w·x`` — as the ground truth ``ψ*_q(w)``, as a latent structural SVM does (Yu & Joachims
+    2009): the objective is then a difference of convex functions, minimised by the concave–convex procedure
+    (CCCP): start from the average's optimum, fix ``ψ*_q`` at the current ``w``, solve the convex problem below
+    with it, repeat until the objective falls by less than ``outer_tol`` (relative) or ``max_outer`` rounds
+    (``outer_``). Each round does not raise the objective (up to the inner solve's ``ε``); the best round's ``w``
+    is kept. A query with no positive grade has every ranking at NDCG 0: it carries no ranking information and is
+    left out (``n_skipped_``).
 The objective (margin rescaling)
     ``P(w) = ½‖w‖² + (C/n) Σ_q H_q(w)``, ``H_q(w) = max_π [Δ_q(π) + w·(ψ(X_q, π) − ψ̄_q)]`` — the paper's
     ``λ/2‖w‖² + Σ_q ξ_q`` with ``λ = n/C``; no intercept (a ranking ignores shifts of the score).
@@ -88,6 +96,12 @@ def _prepare(X: np.ndarray, g: np.ndarray, k: int) -> tuple:
     """What the oracle reuses for one query: ``X``, ``g``, ``(2^g − 1)/N`` (``N`` the ideal DCG@k) and ``ψ̄``."""
     gain = (2.0 ** np.asarray(g, float) - 1.0) / metrics.dcg_at_k(g, g, k, "exponential")
     return X, g, gain, ground_truth_feature(X, g, k)
+
+
+def latent_ground_truth(X: np.ndarray, g: np.ndarray, w: np.ndarray, k: int = 10) -> np.ndarray:
+    """``ψ*``: ``ψ`` of the ideal ranking that ``w`` ranks best (grades first, ties by ``X w``, then by index)."""
+    X = np.asarray(X, float)
+    return joint_feature(X, np.lexsort((np.arange(len(g)), -(X @ w), -np.asarray(g))), k)
 
 
 def _oracle(w: np.ndarray, query: tuple, k: int) -> tuple[np.ndarray, float, float, np.ndarray]:
@@ -190,43 +204,91 @@ def _solve_dual(K: np.ndarray, b: np.ndarray, C: float, alpha0: np.ndarray) -> t
 
 
 class NDCGStructSVM:
-    """Linear structural SVM for NDCG@k (module docstring: model, loss, oracle, QP, stopping rule).
+    """Linear structural SVM for NDCG@k (module docstring: model, loss, ties, oracle, QP, stopping rule).
 
     Parameters
     ----------
     C : float, weight of the mean structured hinge against ``½‖w‖²``.
     k : int, the NDCG truncation (the paper's 10).
-    epsilon : float, tolerance: stop when ``(P − D)/C ≤ epsilon``.
-    max_iter : int, the most cutting-plane iterations (oracle calls per query).
+    epsilon : float, tolerance of each convex solve: stop when ``(P − D)/C ≤ epsilon``.
+    max_iter : int, the most cutting-plane iterations (oracle calls per query) of each convex solve.
+    ties : ``"latent"`` or ``"average"``, the ground truth of tied grades (module docstring).
+    max_outer, outer_tol : the CCCP rounds of ``ties="latent"``.
 
     Attributes (after :meth:`fit`)
     ------------------------------
-    coef_ : (d,) weights, the last iterate (the one the stopping rule certified, or the last tried).
-    history_ : one dict per iteration, at its ``w``: ``primal`` ``P(w)``, ``dual`` ``D(α)``, ``gap``, ``violation``
-        (mean oracle value minus the working-set slack ``ξ``), ``qp_gap`` (``½‖w‖² + Cξ − D``: how far the last QP
-        answer was from optimal), ``n_constraints`` (working set, counting ``ξ ≥ 0``) and, where a constraint was
-        added, ``qp_status`` (Clarabel's status of the QP solved next).
-    primal_, dual_, gap_, violation_, n_constraints_ : those of the last iteration; n_iter_ : iterations run.
+    coef_ : (d,) weights: the last iterate of the convex solve (the one the stopping rule certified, or the last
+        tried); with ``ties="latent"``, of the round with the lowest objective.
+    history_ : one dict per iteration of that solve, at its ``w``: ``primal`` ``P(w)``, ``dual`` ``D(α)``, ``gap``,
+        ``violation`` (mean oracle value minus the working-set slack ``ξ``), ``qp_gap`` (``½‖w‖² + Cξ − D``: how far
+        the last QP answer was from optimal), ``n_constraints`` (working set, counting ``ξ ≥ 0``) and, where a
+        constraint was added, ``qp_status`` (Clarabel's status of the QP solved next).
+    primal_, dual_, gap_, violation_, n_constraints_ : those of its last iteration; n_iter_ : its iterations.
     converged_ : whether ``gap ≤ C·epsilon`` was met within ``max_iter``.
+    outer_ : one dict per round: ``objective`` (the latent objective ``½‖w‖² + C·mean_q H*_q(w)``, ground truth
+        ``ψ*(w)``), ``iterations``, ``converged``; a single round with ``ties="average"`` (its objective then the
+        convex one).
     n_skipped_ : queries left out for having no positive grade.
     """
 
-    def __init__(self, C: float = 1.0, k: int = 10, epsilon: float = 1e-2, max_iter: int = 500):
+    def __init__(self, C: float = 1.0, k: int = 10, epsilon: float = 1e-2, max_iter: int = 500,
+                 ties: str = "latent", max_outer: int = 10, outer_tol: float = 1e-3):
         self.C, self.k, self.epsilon, self.max_iter = C, k, epsilon, max_iter
+        self.ties, self.max_outer, self.outer_tol = ties, max_outer, outer_tol
 
     def fit(self, queries) -> NDCGStructSVM:
         """Learn ``coef_`` from ``queries``, a list of ``(X (n, d), g (n,))`` pairs."""
-        if not (self.C > 0 and self.epsilon > 0 and int(self.k) >= 1 and int(self.max_iter) >= 1):
-            raise ValueError(f"need C > 0, epsilon > 0, k ≥ 1, max_iter ≥ 1; got C={self.C}, "
-                             f"epsilon={self.epsilon}, k={self.k}, max_iter={self.max_iter}")
+        if not (self.C > 0 and self.epsilon > 0 and int(self.k) >= 1 and int(self.max_iter) >= 1
+                and int(self.max_outer) >= 1 and self.outer_tol >= 0):
+            raise ValueError(f"need C > 0, epsilon > 0, k ≥ 1, max_iter ≥ 1, max_outer ≥ 1, outer_tol ≥ 0; got "
+                             f"C={self.C}, epsilon={self.epsilon}, k={self.k}, max_iter={self.max_iter}, "
+                             f"max_outer={self.max_outer}, outer_tol={self.outer_tol}")
+        if self.ties not in ("latent", "average"):
+            raise ValueError(f"ties must be 'latent' or 'average', got {self.ties!r}")
         qs = _check_queries(queries)
-        k, C = int(self.k), float(self.C)
+        k = int(self.k)
         used = [(X, g) for X, g in qs if np.any(g > 0)]
         self.n_skipped_ = len(qs) - len(used)
         if not used:
             raise ValueError("no query has a positive grade: NDCG is 0 for every ranking, nothing to learn")
-        n, d = len(used), used[0][0].shape[1]
         prepared = [_prepare(X, g, k) for X, g in used]
+        self.outer_, best = [], None
+        for _ in range(1 if self.ties == "average" else int(self.max_outer)):
+            if best is not None:  # CCCP: the ground truth fixed at the current w
+                prepared = [(X, g, gain, latent_ground_truth(X, g, self.coef_, k)) for X, g, gain, _ in prepared]
+            self._solve(prepared)
+            w = self.coef_
+            if self.ties == "latent":
+                prepared_w = [(X, g, gain, latent_ground_truth(X, g, w, k)) for X, g, gain, _ in prepared]
+                objective = 0.5 * w @ w + self.C * float(np.mean([_oracle(w, q, k)[1] for q in prepared_w]))
+            else:
+                objective = self.primal_
+            self.outer_.append({"objective": float(objective), "iterations": self.n_iter_,
+                                "converged": bool(self.converged_)})
+            if best is None or objective < best[0]:
+                previous = best[0] if best is not None else None
+                best = (objective, w, self._solve_state())
+                if previous is not None and previous - objective <= self.outer_tol * abs(previous):
+                    break
+            else:
+                break
+        self._restore(best[2])
+        self.coef_ = best[1]
+        return self
+
+    def _solve_state(self) -> dict:
+        return {key: getattr(self, key) for key in ("history_", "converged_", "primal_", "dual_", "gap_",
+                                                      "violation_", "n_iter_", "n_constraints_")}
+
+    def _restore(self, state: dict) -> None:
+        for key, value in state.items():
+            setattr(self, key, value)
+
+    def _solve(self, prepared: list[tuple]) -> None:
+        """The convex problem of the module docstring for ``prepared`` queries (their ground truth fixed), by
+        1-slack cutting planes; sets ``coef_`` and the solve's attributes."""
+        k, C = int(self.k), float(self.C)
+        n, d = len(prepared), prepared[0][0].shape[1]
         A, b = np.zeros((1, d)), np.zeros(1)  # the working set, starting with (0, 0): ξ ≥ 0
         alpha = np.array([C])
         self.history_ = []
@@ -258,7 +320,6 @@ class NDCGStructSVM:
         self.primal_, self.dual_, self.gap_, self.violation_ = (last[key] for key in
                                                                 ("primal", "dual", "gap", "violation"))
         self.n_iter_, self.n_constraints_ = len(self.history_), last["n_constraints"]
-        return self
 
     def decision_function(self, X: np.ndarray) -> np.ndarray:
         """Scores ``X @ coef_``; sorting them decreasingly is ``argmax_π w·ψ(X, π)``."""
