@@ -261,6 +261,33 @@ def test_labels_of_primitives_span_the_narrow_side():
         scene.close()
 
 
+def test_a_ball_rests_where_it_is_placed_and_is_labelled_and_grasped_at_its_equator():
+    scene = trial_scene.Scene.build(P.TableSpec((P.BALL,), seed=4), FAST)
+    try:
+        (body,) = scene.bodies
+        pos = np.array(scene.world.client.getBasePositionAndOrientation(body)[0])
+        assert abs(pos[2] - P.BALL.size[0] / 2) < 2e-3  # on the table, not rolled off it
+        # six closing directions across its centre (Very Good), each also a quarter of the diameter off it (Good)
+        assert sorted(scene.frame.grades.tolist()) == [1] * 12 + [2] * 6
+    finally:
+        scene.close()
+    o = trials.run_robot_trial(P.TableSpec((P.BALL,), seed=4), "oracle", FAST)
+    assert o.held, o
+
+
+def test_le2010_table3_scenes_take_each_kind_once_per_trial_with_its_own_seed():
+    specs = trial_sets.le2010_object_specs(3, seed=0)
+    assert len(specs) == 3 * len(trial_sets.LE2010_OBJECTS) == 24
+    kinds = [q.objects[0].name if isinstance(q, P.TableSpec) else q.object_ids[0] for q in specs]
+    assert kinds == [o for o in trial_sets.LE2010_OBJECTS.values() for _ in range(3)]
+    assert len({q.seed for q in specs}) == len(specs)
+    assert specs == trial_sets.le2010_object_specs(3, seed=0)
+    from grasplib.sim import objects
+
+    test_ids = {o.id for o in objects.load_catalogue() if o.split == "test"}
+    assert {k for k in kinds if k != "ball"} <= test_ids  # novel objects only
+
+
 def _synthetic_frame(theta: float, length: float = 80, width: float = 24) -> Frame:
     """A flat table at 0.7 m with one raised rectangular object whose long side is at angle ``theta``."""
     depth = np.full((120, 160), 0.7, np.float32)

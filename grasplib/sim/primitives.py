@@ -19,8 +19,9 @@ from .robot import EyeToHandCamera
 @dataclass(frozen=True)
 class Primitive:
     """A simple rigid object for the harness's own scenes: ``shape`` ``"box"`` (``size`` full extents
-    ``(x, y, z)`` m) or ``"cylinder"`` (``size`` ``(diameter, diameter, length)`` m, axis along local ``z``;
-    ``lying`` puts the axis horizontal); ``mass`` kg, ``friction`` lateral coefficient, ``rgba`` colour."""
+    ``(x, y, z)`` m), ``"cylinder"`` (``size`` ``(diameter, diameter, length)`` m, axis along local ``z``;
+    ``lying`` puts the axis horizontal) or ``"sphere"`` (``size`` the diameter three times); ``mass`` kg,
+    ``friction`` lateral coefficient, ``rgba`` colour."""
 
     name: str
     category: str
@@ -52,6 +53,9 @@ PRIMITIVES = (
     Primitive("wide box", "wide_box", "box", (0.12, 0.14, 0.05), 0.20, 0.8, (0.4, 0.4, 0.45, 1.0)),
     Primitive("plate", "plate", "cylinder", (0.16, 0.16, 0.015), 0.15, 0.8, (0.9, 0.9, 0.85, 1.0)),
 )
+# A ball, for the object kinds of Le 2010's Table III (not one of the harness's 12 categories): 6 cm, rolling
+# friction high enough that it stays where it is dropped
+BALL = Primitive("ball", "ball", "sphere", (0.06, 0.06, 0.06), 0.10, 0.9, (0.9, 0.45, 0.1, 1.0))
 
 
 def primitive(name: str) -> Primitive:
@@ -88,12 +92,16 @@ def spawn_primitive(client, q: Primitive, xy, yaw: float) -> int:
         col = client.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=length)
         vis = client.createVisualShape(p.GEOM_CYLINDER, radius=r, length=length, rgbaColor=list(q.rgba))
         orn = client.getQuaternionFromEuler([np.pi / 2, 0.0, yaw] if q.lying else [0.0, 0.0, yaw])
+    elif q.shape == "sphere":
+        col = client.createCollisionShape(p.GEOM_SPHERE, radius=q.size[0] / 2)
+        vis = client.createVisualShape(p.GEOM_SPHERE, radius=q.size[0] / 2, rgbaColor=list(q.rgba))
+        orn = client.getQuaternionFromEuler([0.0, 0.0, yaw])
     else:
-        raise ValueError(f"primitive {q.name!r}: unknown shape {q.shape!r} (box or cylinder)")
+        raise ValueError(f"primitive {q.name!r}: unknown shape {q.shape!r} (box, cylinder or sphere)")
     body = client.createMultiBody(q.mass, col, vis, basePosition=[xy[0], xy[1], q.height / 2 + 1e-4],
                                   baseOrientation=orn)
-    client.changeDynamics(body, -1, lateralFriction=q.friction, spinningFriction=0.002, rollingFriction=0.0005,
-                          restitution=0.0)
+    client.changeDynamics(body, -1, lateralFriction=q.friction, spinningFriction=0.002,
+                          rollingFriction=0.01 if q.shape == "sphere" else 0.0005, restitution=0.0)
     return body
 
 
@@ -132,17 +140,18 @@ def primitive_labels(client, body: int, q: Primitive, camera: EyeToHandCamera, m
     """
     pos, orn = client.getBasePositionAndOrientation(body)
     R = np.array(client.getMatrixFromQuaternion(orn)).reshape(3, 3)
-    top = np.array(pos) + np.array([0.0, 0.0, q.height / 2])
+    # a sphere is widest at its equator, where the plates close; the other shapes at their top surface
+    top = np.array(pos) + np.array([0.0, 0.0, 0.0 if q.shape == "sphere" else q.height / 2])
     dirs: list[tuple[np.ndarray, float, float]] = []  # (closing direction, width across, length along)
     if q.shape == "box":
         ax, ay = R[:, 0], R[:, 1]
         dirs += [(ax, q.size[0], q.size[1]), (ay, q.size[1], q.size[0])]
+    elif q.shape == "sphere" or not q.lying:  # round in plan: six closing directions
+        dirs += [(np.array([np.cos(a), np.sin(a), 0.0]), q.size[0], q.size[0]) for a in np.arange(6) * np.pi / 6]
     elif q.lying:  # axis (local z) horizontal: close across it
         axis = R[:, 2]
         across = np.cross([0.0, 0.0, 1.0], axis)
         dirs.append((across / np.linalg.norm(across), q.size[0], q.size[2]))
-    else:
-        dirs += [(np.array([np.cos(a), np.sin(a), 0.0]), q.size[0], q.size[0]) for a in np.arange(6) * np.pi / 6]
     corners, grades = [], []
     for c, across, along in dirs:
         if across > max_opening - clearance:

@@ -16,6 +16,35 @@ def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) 
 
 
 
+# Le 2010 Table III's eight kinds of novel object, each taken as one object the detectors never trained on, fixed
+# before any trial was run: the catalogue's novel (test) objects nearest each kind, and a ball primitive (the
+# catalogue has none). Kind → catalogue object id, or a primitive's name.
+LE2010_OBJECTS = {
+    "ball": "ball",
+    "cup": "obj091",  # container_05, an open cylinder-like container
+    "mug": "obj020",  # mug_03
+    "holder": "obj094",  # pencil_bag_01, an upright holder
+    "link": "obj050",  # dumbbell_00, two ends joined by a bar
+    "foam block": "obj000",  # box_00
+    "toy gun": "obj047",  # screwdriver_04, elongated with a handle
+    "helmet": "obj027",  # bowl_03, a shell
+}
+
+
+def le2010_object_specs(trials: int, seed: int) -> list[TableSpec | CatalogueScene]:
+    """``trials`` single-object scenes of each of :data:`LE2010_OBJECTS` (kind-major, in its order), each with its
+    own seed (:func:`trial_seed` with the kind's index as the group): fresh drops of the catalogue objects, and the
+    ball placed as the harness places primitives."""
+    from .primitives import BALL
+
+    out: list[TableSpec | CatalogueScene] = []
+    for i, obj in enumerate(LE2010_OBJECTS.values()):
+        for k in range(trials):
+            s = trial_seed(seed, k, i)
+            out.append(TableSpec((BALL,), seed=s) if obj == BALL.name else CatalogueScene((obj,), seed=s))
+    return out
+
+
 def novel_object_specs(trials: int, seed: int, split: str = "test",
                        use_dataset: bool = True) -> list[DatasetScene | CatalogueScene]:
     """``trials`` single-object scenes per category of the catalogue's ``split`` (the novel objects);

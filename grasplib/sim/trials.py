@@ -55,7 +55,7 @@ from .primitives import PRIMITIVES, Primitive, TableSpec, primitive
 from .trial_config import RobotTrialConfig, Setup, TrialOutcome
 from .trial_reports import summarise
 from .trial_scene import Scene
-from .trial_sets import novel_object_specs, single_object_specs
+from .trial_sets import LE2010_OBJECTS, le2010_object_specs, novel_object_specs, single_object_specs
 from .trial_specs import TRIALS_PER_GROUP, CatalogueScene, DatasetScene, trial_seed
 
 
@@ -83,8 +83,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                                         "learnt methods; its method must be --method)")
     parser.add_argument("--objects", default="primitives",
                         help="the objects of the single-object trials: 'test' (the catalogue's novel objects, "
-                             "--trials per category), 'primitives' (all 12), 'graspable' (the 10 narrower than the "
-                             "gripper) or comma-separated primitive names")
+                             "--trials per category), 'le2010' (Le 2010 Table III's eight kinds, --trials each), "
+                             "'primitives' (all 12), 'graspable' (the 10 narrower than the gripper) or "
+                             "comma-separated primitive names")
     parser.add_argument("--trials", type=int, default=10, help="trials per object (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="experiment seed (default 0)")
     parser.add_argument("--clear", type=int, default=0, metavar="N",
@@ -147,6 +148,9 @@ def run(args: argparse.Namespace) -> int:
                                 "--labelled-only (dataset scenes only)")
         if args.clear:
             raise UserError("--clear runs on primitive scenes (use --objects primitives)")
+    elif args.objects == "le2010":
+        if args.clear:
+            raise UserError("--clear runs on primitive scenes (use --objects primitives)")
     elif args.objects == "primitives":
         objects = PRIMITIVES
     elif args.objects == "graspable":
@@ -164,6 +168,9 @@ def run(args: argparse.Namespace) -> int:
                                 + ("novel objects: dataset test scenes with physics labels, then fresh drops, "
                                    "physics-labelled in the trial camera's frame where data/trials/drop_labels holds "
                                    "their record" if args.objects == "test"
+                                   else "Le 2010 Table III's kinds: fresh drops of one novel catalogue object each "
+                                   "(no physics labels) and a ball primitive (geometric labels)"
+                                   if args.objects == "le2010"
                                    else "labels: geometric antipodal rectangles of the primitives")}
     with native_stdout_to_stderr():
         _experiment(args, setup, objects, report)
@@ -191,7 +198,10 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
         if args.rows:
             report["rows"] = [[a.to_dict() for a in o.attempts] for o in outs]
     else:
-        if args.objects == "test":
+        if args.objects == "le2010":
+            specs = le2010_object_specs(args.trials, args.seed)
+            report["kinds"] = dict(LE2010_OBJECTS)
+        elif args.objects == "test":
             specs = novel_object_specs(args.trials, args.seed)
             if args.labelled_only:
                 specs = [q for q in specs if isinstance(q, DatasetScene)]
