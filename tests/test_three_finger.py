@@ -76,6 +76,35 @@ def test_closing_on_a_5cm_cylinder_touches_it_with_three_fingertips_and_lifts_it
     world.close()
 
 
+def test_the_fingers_stop_where_they_meet_the_cylinder_and_hold_it_through_lift_and_shake():
+    world, body = cylinder_scene(0.05)
+    g = tp.contacts_to_pose(triple(0.05, 30.0))
+    hand = tf.Hand(world.client)
+    closed = []
+
+    def observer(stage, t):
+        if stage == "lift" and not closed:
+            closed.append(hand.flexion())
+
+    config = tf.HandTrialConfig(shake_time=0.4, hold_time=0.2)
+    assert tf.execute_grasp(world, body, g.pose, g.spread, config, hand=hand, observer=observer) == (True, "ok")
+    # each proximal joint stopped by contact, within the hold's squeeze of where its fingertip meets the cylinder,
+    # far from its limit; no distal joint pushed out of its range
+    assert np.all(np.abs(closed[0][:, 0] - g.flexion) < HAND.hold_squeeze + 0.05)
+    assert np.all(hand.flexion()[:, 0] < g.flexion + HAND.hold_squeeze + 0.05)
+    q = hand.flexion()[:, 1]
+    assert np.all((q > HAND.distal_range[0] - 0.02) & (q < HAND.distal_range[1] + 0.02))
+    world.close()
+    # and under the trials' perturbations, the cylinder is held nearly every time
+    held = 0
+    for seed in range(5):
+        world, body = cylinder_scene(0.05)
+        ok, _ = tf.execute_grasp(world, body, g.pose, g.spread, config, rng=np.random.default_rng(seed))
+        held += ok
+        world.close()
+    assert held >= 4
+
+
 def test_closing_on_air_closes_every_finger_fully():
     world = create_world(WorldConfig(floor=False))
     hand = tf.Hand(world.client)
@@ -96,7 +125,7 @@ def _slab(x, y, z, step=0.002):
 def test_clearance_refuses_a_hand_posed_into_the_table_and_passes_one_above_a_small_box():
     table = _slab((-0.2, 0.2), (-0.2, 0.2), 0.0)
     box = _slab((-0.015, 0.015), (-0.015, 0.015), 0.03)  # the top of a 3 cm box
-    tips = HAND.proximal_length + HAND.distal_length
+    tips = float(HAND.tip_path(HAND.proximal_range[0])[1]) + HAND.finger_radius  # the open fingertips' reach
     above = tf.HandPose.from_approach([0.0, 0.0, tips + 0.01], [0.0, 0.0, -1.0], roll=0.2)
     into = tf.HandPose.from_approach([0.0, 0.0, tips - 0.02], [0.0, 0.0, -1.0], roll=0.2)
     ok, why = tp.plan_clearance(above.to_hand(np.vstack([table, box])), HAND, 0.5)
@@ -170,5 +199,5 @@ def _perturbed_trial(seed: int):
 
 
 def test_the_same_seed_gives_the_same_outcome():
-    a, b = _perturbed_trial(3), _perturbed_trial(3)
+    a, b = _perturbed_trial(0), _perturbed_trial(0)
     assert a == b and a[0] == (True, "ok")

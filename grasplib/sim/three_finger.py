@@ -9,6 +9,13 @@ links, proximal and distal, on revolute flexion joints whose axes are parallel t
 fingertip inward along the finger's *closing direction* ``u`` (normal to ``z``: ``+x`` for F3,
 ``-(cos θ, ±sin θ)`` for F1 / F2 at spread ``θ``) and up towards the palm. At spread ``θ`` F1's flexion plane is
 the plane parallel to ``z`` through its spread axis along ``(cos θ, sin θ)``, F2's its mirror image, F3's ``y = 0``.
+The open hand holds its proximal joints a little past straight (splayed outward, the start of ``proximal_range``),
+so the fingertips come down clear of a contact triple nearly as wide as the knuckles; the straight fingers, which
+every closing passes through, are the deepest the hand reaches along its approach.
+
+Closing, each finger drives its joints towards their closed limits with their torque limits, and each link that
+contact stalls is stopped there (:meth:`Hand.grip`): its joint is then held a little past the angle of contact
+with its torque limit, so the grip presses but does not go on curling round the object and roll or pinch it out.
 
 * :class:`ThreeFingerHand` states the geometry and limits once; :func:`urdf` makes the URDF from primitives.
 * :class:`Hand` is the free-floating hand in a client, held by a fixed constraint like the parallel gripper of
@@ -54,15 +61,24 @@ class ThreeFingerHand:
       (only the front face matters for contact and clearance).
     * ``spread_range`` is the part of Barrett's 0–180° spread in which F1 and F2 still oppose F3 (at 90° they
       oppose each other); ``proximal_range`` and ``distal_range`` are Barrett's inner (0–140°) and outer
-      (0–48°) joint ranges. ``coupling`` (distal speed / proximal speed) makes both reach their limits together,
-      as Barrett's coupled drive does; a proximal link stopped by contact leaves the distal one closing, as
-      Barrett's breakaway clutch does.
+      (0–48°) joint ranges, except that the inner joint opens 20° past straight (Barrett's stops at straight):
+      the open hand's wider pre-grasp, which keeps fingertips from landing on an object whose contacts are
+      nearly as wide as the knuckles (the distal joint stays at 0 while the proximal is below 0).
+      ``coupling`` (distal speed / proximal speed) makes both reach their limits together, as Barrett's coupled
+      drive does; a proximal link stopped by contact leaves the distal one closing, as Barrett's breakaway
+      clutch does.
+    * ``hold_squeeze``: how far past the angle where contact stalled it (:meth:`Hand.grip`) a link is then
+      driven, with its torque limit: it keeps pressing, as Barrett's stalled motor and non-backdrivable drive
+      do, but turns at most that much further. A link counts as stalled when it touches another body and turns
+      slower than ``stall_speed`` of its closing speed, ``stall_steps`` physics steps after closing starts.
     * ``proximal_torque`` gives a fingertip force of the order of Barrett's (about 15 N) at this finger's length,
       ``distal_torque`` the same force at the distal link's length; ``spread_torque`` holds the spread against
       sideways loads.
     * ``position_gain`` / ``velocity_gain`` are PyBullet position-motor gains (as the parallel gripper's);
       ``close_speed`` (proximal, rad/s) closes the open hand in about a second like Barrett's.
-    * masses: a light hand (the constraint carries it); ``friction`` the links' lateral friction coefficient.
+    * masses: about the BH8-282's 1.2 kg in all, the links not much lighter than the objects they hold (links
+      of a few grams let the solver push a blocked distal joint far past its limits); ``friction`` the links'
+      lateral friction coefficient, the parallel gripper's rubber-like plates' (1.2).
     """
 
     palm_radius: float = 0.07
@@ -75,11 +91,11 @@ class ThreeFingerHand:
     proximal_length: float = 0.05
     distal_length: float = 0.04
     finger_radius: float = 0.007
-    spread_mass: float = 0.02
-    proximal_mass: float = 0.04
-    distal_mass: float = 0.03
+    spread_mass: float = 0.08
+    proximal_mass: float = 0.16
+    distal_mass: float = 0.12
     spread_range: tuple[float, float] = (0.0, np.pi / 2)
-    proximal_range: tuple[float, float] = (0.0, np.radians(140.0))
+    proximal_range: tuple[float, float] = (np.radians(-20.0), np.radians(140.0))
     distal_range: tuple[float, float] = (0.0, np.radians(48.0))
     spread_torque: float = 1.0
     proximal_torque: float = 1.5
@@ -88,7 +104,10 @@ class ThreeFingerHand:
     velocity_gain: float = 1.0
     close_speed: float = 2.0
     spread_speed: float = 1.5
-    friction: float = 1.0
+    friction: float = 1.2
+    hold_squeeze: float = 0.3
+    stall_speed: float = 0.2
+    stall_steps: int = 12
 
     @property
     def coupling(self) -> float:
@@ -108,11 +127,18 @@ class ThreeFingerHand:
         u = np.array([[-c, -s], [-c, s], [1.0, 0.0]])
         return pos, u
 
+    def straight_tips(self, spread: float) -> np.ndarray:
+        """The straight fingers' fingertip sphere centres ``(3, 3)`` (hand frame) at ``spread`` rad: the deepest
+        the hand reaches along its approach, open or closing (closing passes through straight, and any other
+        flexion lifts the tips towards the palm)."""
+        k, _ = self.knuckles(spread)
+        return np.column_stack([k, np.full(3, self.proximal_length + self.tip_length)])
+
     def tip_path(self, flexion) -> tuple[np.ndarray, np.ndarray]:
         """The fingertip centre's inward reach and depth (m, in the finger's plane from its knuckle) at proximal
-        angle ``flexion`` with the distal joint coupled (``coupling · flexion``, clipped at its limit)."""
+        angle ``flexion`` with the distal joint coupled (``coupling · flexion``, clipped to its range)."""
         q1 = np.asarray(flexion, float)
-        q2 = np.minimum(self.coupling * q1, self.distal_range[1])
+        q2 = np.clip(self.coupling * q1, *self.distal_range)
         L1, Lt = self.proximal_length, self.tip_length
         return L1 * np.sin(q1) + Lt * np.sin(q1 + q2), L1 * np.cos(q1) + Lt * np.cos(q1 + q2)
 
@@ -253,7 +279,8 @@ class Hand:
 
     # -- pose ----------------------------------------------------------------------------------------------
     def place(self, pose: HandPose, spread: float | None = None) -> None:
-        """Teleport the hand (at rest, fingers open) to ``pose`` with the fingers at ``spread`` rad."""
+        """Teleport the hand (at rest, fingers open: proximal joints at the start of their range, distal at 0) to
+        ``pose`` with the fingers at ``spread`` rad."""
         c = self.client
         quat = matrix_to_quat(pose.rotation)
         c.resetBasePositionAndOrientation(self.body, (pose.position + pose.rotation @ self.com).tolist(), quat)
@@ -262,8 +289,10 @@ class Hand:
             self.spread = float(np.clip(spread, *self.hand.spread_range))
         for j in self.spread_joints:
             c.resetJointState(self.body, j, self.spread, 0.0)
-        for j in self.proximal + self.distal:
-            c.resetJointState(self.body, j, 0.0, 0.0)
+        for j in self.proximal:
+            c.resetJointState(self.body, j, self.hand.proximal_range[0], 0.0)
+        for j in self.distal:
+            c.resetJointState(self.body, j, self.hand.distal_range[0], 0.0)
         self.open()
         c.changeConstraint(self.constraint, pose.position.tolist(), quat, maxForce=self.hold_force, erp=0.9)
 
@@ -299,13 +328,44 @@ class Hand:
             self._drive(j, distal, h.distal_torque, h.close_speed * h.coupling)
 
     def open(self) -> None:
-        """Drive every flexion joint to 0 (straight fingers)."""
+        """Drive every flexion joint to the start of its range (the open hand; :meth:`grip` stops holding)."""
+        self._held = None
         self._flex(self.hand.proximal_range[0], self.hand.distal_range[0])
 
     def close(self) -> None:
-        """Drive every flexion joint towards its closed limit with its torque limit: each finger stops where
-        contact takes its torque (the caller steps the simulation)."""
+        """Drive every flexion joint towards its closed limit with its torque limit; :meth:`grip`, called after
+        every physics step from then on, stops each link where contact stalls it (the caller steps the
+        simulation)."""
         self._flex(self.hand.proximal_range[1], self.hand.distal_range[1])
+        self._held, self._steps = np.zeros((3, 2), bool), 0
+
+    def grip(self) -> None:
+        """Stop each closing proximal link that contact has stalled (:class:`ThreeFingerHand`'s ``stall_*``):
+        its target becomes ``hold_squeeze`` rad past the angle of the stall, with its torque limit. A stalled
+        distal link (a blocked fingertip) stops its proximal link too and goes on pressing with its own torque;
+        a stalled proximal link leaves the distal one closing (Barrett's breakaway). Does nothing before
+        :meth:`close` or after :meth:`open`."""
+        h, c = self.hand, self.client
+        held = self._held
+        if held is None or held.all():
+            return
+        self._steps += 1
+        if self._steps < h.stall_steps:
+            return
+        states = c.getJointStates(self.body, list(self.proximal + self.distal))
+        q = np.array([x[0] for x in states]).reshape(2, 3).T
+        v = np.array([x[1] for x in states]).reshape(2, 3).T
+        slow = v < h.stall_speed * h.close_speed * np.array([1.0, h.coupling])
+        for k, (jp, jd) in enumerate(zip(self.proximal, self.distal, strict=True)):
+            tip = not held[k, 1] and slow[k, 1] and bool(c.getContactPoints(bodyA=self.body, linkIndexA=jd))
+            base = not held[k, 0] and (tip or slow[k, 0] and bool(c.getContactPoints(bodyA=self.body,
+                                                                                        linkIndexA=jp)))
+            if base:
+                self._drive(jp, min(q[k, 0] + h.hold_squeeze, h.proximal_range[1]), h.proximal_torque,
+                            h.close_speed)
+                held[k, 0] = True
+            if tip:
+                held[k, 1] = True
 
     # -- state ---------------------------------------------------------------------------------------------
     def flexion(self) -> np.ndarray:
@@ -411,6 +471,7 @@ def _run(c, dt, hand: Hand, body: int, pose: HandPose, spread: float, config: Ha
             if motion is not None:
                 motion(k / n)
             c.stepSimulation()
+            hand.grip()  # closing links stop where contact stalls them
             clock[0] += 1
             if observer is not None:
                 observer(stage, clock[0] * dt)

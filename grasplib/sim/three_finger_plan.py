@@ -3,7 +3,7 @@ poses, and the open hand's clearance on the seen points.
 
 * :func:`contacts_to_pose` places the hand (pose, spread, flexion) so that F3's fingertip closes on the lone
   contact of a triple and F1's and F2's on the pair.
-* :func:`hand_profile` is the open hand's leading surface as a :class:`grasplib.clearance.GripperProfile`, and
+* :func:`hand_profile` is the open (splayed) hand's leading surface as a :class:`grasplib.clearance.GripperProfile`, and
   :func:`plan_clearance` checks it against seen points with :func:`grasplib.clearance.advance`, in the manner of
   :func:`grasplib.clearance.plan` for the parallel hand.
 
@@ -53,7 +53,8 @@ def contacts_to_pose(points, normals=None, hand: ThreeFingerHand = _HAND,
     A pair that is not mirror-symmetric about the line to the lone contact, or one that needs a spread outside
     the range (contacts behind the spread axes, or a pair spread wider than the fingers can turn), cannot be met
     exactly: ``residual`` says by how much each contact is missed. Raises ``ValueError`` for collinear contacts
-    and for triples wider than the open hand or narrower than the closed one."""
+    and for triples wider than the straight fingers (the open hand's splay past straight is a margin for the
+    approach, not for grasping) or narrower than the closed hand."""
     P = np.asarray(points, float).reshape(3, 3)
     n = np.cross(P[1] - P[0], P[2] - P[0])
     if np.linalg.norm(n) < 1e-9:
@@ -100,11 +101,13 @@ def contacts_to_pose(points, normals=None, hand: ThreeFingerHand = _HAND,
     ox, oy, roll, spread = sol.x
     off, reach = terms(sol.x)
     need = float(np.mean(reach)) - back
-    grid = np.linspace(*hand.proximal_range, 2001)
+    # contacts are met at flexions from straight on: the splay past straight is the open hand's margin only
+    grid = np.linspace(max(hand.proximal_range[0], 0.0), hand.proximal_range[1], 2001)
     xs, _ = hand.tip_path(grid)
     top = int(np.argmax(xs))
     if need < xs[0]:
-        raise ValueError(f"the contacts are wider than the open hand ({-need * 1000:.1f} mm beyond its fingertips)")
+        raise ValueError(f"the contacts are wider than the straight fingers ({-need * 1000:.1f} mm beyond their "
+                         "fingertips)")
     if need > xs[top]:
         raise ValueError(f"the contacts are closer together than the closed hand's fingertips reach "
                          f"({(need - xs[top]) * 1000:.1f} mm)")
@@ -120,11 +123,13 @@ def contacts_to_pose(points, normals=None, hand: ThreeFingerHand = _HAND,
 # ------------------------------------------------------------------------------------------------------ clearance
 def hand_profile(hand: ThreeFingerHand, spread: float, cell: float = 0.002) -> GripperProfile:
     """The open hand's leading surface at ``spread`` as a :class:`grasplib.clearance.GripperProfile` of the hand
-    frame: in each ``cell``-sized column, the farthest approach coordinate the palm (its face, ``z = 0``) or a
-    straight finger (its tip sphere) occupies, taking the column's point nearest the finger's axis. Its
-    ``opening`` is the gap between F3 and the pair, ``pad_half_width`` the finger radius; the space between the
-    fingers is :func:`between_fingers`, not the profile's ``between``."""
-    e = hand.palm_radius + cell
+    frame: in each ``cell``-sized column, the farthest approach coordinate the palm (its face, ``z = 0``) or an
+    open finger occupies, taking the column's point nearest the finger's axis. An open finger is straight, splayed
+    outward from its knuckle by the start of ``proximal_range``: its axis is sampled from the knuckle to the
+    fingertip sphere's centre, which adds the sphere's depth. Its ``opening`` is the gap between F3's fingertip
+    and the pair's, ``pad_half_width`` the finger radius; the space between the fingers is
+    :func:`between_fingers`, not the profile's ``between``."""
+    e = hand.palm_radius + hand.proximal_length + hand.distal_length + cell
     nx = int(np.ceil(2 * e / cell))
     x0 = y0 = -nx * cell / 2
     lo = x0 + np.arange(nx) * cell
@@ -136,12 +141,16 @@ def hand_profile(hand: ThreeFingerHand, spread: float, cell: float = 0.002) -> G
         return np.hypot(dx, dy)
 
     lead = np.where(nearest(0.0, 0.0) < hand.palm_radius, 0.0, -np.inf)
-    r, tip = hand.finger_radius, hand.proximal_length + hand.tip_length
-    knuckles, _ = hand.knuckles(spread)
-    for kx, ky in knuckles:
-        d = nearest(kx, ky)
-        lead = np.where(d < r, np.maximum(lead, tip + np.sqrt(np.maximum(r * r - d * d, 0.0))), lead)
-    gap = float(knuckles[0, 0] - knuckles[2, 0] - 2 * r)
+    r = hand.finger_radius
+    reach, depth = (float(v) for v in hand.tip_path(hand.proximal_range[0]))
+    knuckles, u = hand.knuckles(spread)
+    tips = knuckles + reach * u
+    for (kx, ky), (tx, ty) in zip(knuckles, tips, strict=True):
+        for t in np.linspace(0.0, 1.0, 9):  # along the axis; the samples' disks cover the finger's columns
+            d = nearest(kx + t * (tx - kx), ky + t * (ty - ky))
+            z = t * depth + (np.sqrt(np.maximum(r * r - d * d, 0.0)) if t == 1.0 else 0.0)
+            lead = np.where(d < r, np.maximum(lead, z), lead)
+    gap = float(tips[0, 0] - tips[2, 0] - 2 * r)
     return GripperProfile(gap, cell, x0, y0, lead, r)
 
 
