@@ -17,7 +17,8 @@ rectangles (:mod:`grasplib.sim.labelling`), with the hand it is for, on the data
    candidates' ``contact_window_px``, as Le's contacts take theirs) and ``K``, moved into the world, turned into
    a hand pose by :func:`grasplib.sim.three_finger_plan.contacts_to_pose` (approach hint: the camera's view
    direction), moved past the contacts (:func:`hand_grasp`: ``grasp_depth`` as the labeller moves its gripper,
-   or halfway down to the table when that is deeper), and
+   or halfway down to the table when that is deeper and the palm stays short of the contacts; the straight
+   fingers' tips kept above the table), and
    executed by :func:`grasplib.sim.three_finger.execute_grasp` on the object under the contacts,
    in a world rebuilt from the same scene (:func:`grasplib.sim.scene.build`; one world per hand, so neither hand
    is in the other's trials). Its trials take the record's trial settings (lift, shake, hold, held height,
@@ -170,20 +171,29 @@ def label_pairs(frame, world, bodies, cands, chosen, seed: int, trial) -> tuple[
     return out, labeller.trials_run
 
 
-def hand_grasp(points: np.ndarray, hint: np.ndarray, trial, table_top: float):
+def hand_grasp(points: np.ndarray, hint: np.ndarray, trial, table_top: float, palm_margin: float = 0.01):
     """The hand placement for world contacts ``points`` ``(3, 3)``: ``contacts_to_pose``'s, then moved further
     along the approach past the contacts, which are on the object's visible rim (closing there grazes the top
     edge and slips off): ``grasp_depth`` as the labeller moves its gripper, or, when that is deeper, halfway
     from the lowest contact to the table (the fingertips close about the middle of the object's height below
-    the contacts), kept so that the fingertips close ``table_clearance`` above the table. Raises ``ValueError``
-    as ``contacts_to_pose`` does."""
+    the contacts) as long as the palm stays ``palm_margin`` short of the contacts' plane (a tall object's top
+    would meet it). The straight fingers, which every closing passes through, reach deepest (flexing lifts the
+    tips), so the move is kept short enough that their fingertip spheres stay ``table_clearance`` above the
+    table. Raises ``ValueError`` as
+    ``contacts_to_pose`` does."""
+    from . import three_finger as tf
     from . import three_finger_plan as tp
 
     g = tp.contacts_to_pose(points, approach_hint=hint)
+    hand = tf.ThreeFingerHand()
     a, depth = g.pose.approach, trial.grasp_depth
     if a[2] < -1e-6:
         low = float(np.min(points[:, 2])) - table_top  # the lowest contact's height above the table
-        depth = min(max(depth, low / 2 / -a[2]), (low - trial.table_clearance) / -a[2])
+        palm = float(hand.tip_path(g.flexion)[1]) - palm_margin  # how far the palm may go past the contacts
+        depth = max(depth, min(low / 2 / -a[2], palm))
+        tips = g.pose.position + hand.straight_tips(g.spread) @ g.pose.rotation.T
+        room = float(np.min(tips[:, 2])) - hand.finger_radius - table_top - trial.table_clearance
+        depth = min(depth, room / -a[2])
     return replace(g, pose=g.pose.moved(a * depth))
 
 
