@@ -11,9 +11,10 @@
 
 Both standardise the features on the training rows (mean and standard deviation; a constant column gets weight 0)
 and learn on the same queries. ``C`` is each learner's (the structural SVM's weights the *mean* hinge over queries,
-``LinearSVC``'s the *sum* over candidates, so their scales differ); the defaults are chosen on the training scenes
-(:mod:`grasplib.le2010_offline`). The camera frame is the robot frame of the distance features (a detector is not
-told where a robot stands: those columns then repeat the camera's).
+``LinearSVC``'s the *sum* over candidates, so their scales differ); the defaults (10 and 0.01) are the values the
+cross-validation over the simulated training objects of ``python -m grasplib le-ranking`` chose
+(:mod:`grasplib.le2010_offline`; its result file records the curve). The camera frame is the robot frame of the
+distance features (a detector is not told where a robot stands: those columns then repeat the camera's).
 
 Training grades, per frame, from the first source it has:
 
@@ -65,9 +66,9 @@ def physics_labels(frame: Frame, hand: str = HAND, folder=None) -> tuple[np.ndar
     if not scene or not path.is_file():
         return None
     labels = le_labelling.decode(path)["hands"].get(hand, {}).get("labels")
-    if not labels:
+    if labels is None:  # the scene is labelled, but not for this hand
         return None
-    fingers = 2 if hand == "parallel" else 3
+    fingers = 2 if hand == "parallel" else 3  # a scene without candidates has an empty list: no rows
     return (np.array([c["contacts"] for c in labels], float).reshape(-1, fingers, 2),
             np.array([c["grade"] for c in labels], np.int64))
 
@@ -92,8 +93,12 @@ class Le2010(Detector):
 
     needs_depth = True
 
-    def __init__(self, seed: int = 0, C: float = 1.0, label_pairs: int = 40, labels_folder: str | None = None):
+    default_C: float = 1.0  # each learner's, chosen on the training scenes (module docstring)
+
+    def __init__(self, seed: int = 0, C: float | None = None, label_pairs: int = 40,
+                 labels_folder: str | None = None):
         super().__init__(seed)
+        C = self.default_C if C is None else C
         self.C, self.label_pairs, self.labels_folder = float(C), int(label_pairs), labels_folder
         self.model: dict[str, np.ndarray] = {}
 
@@ -222,6 +227,8 @@ def learn_accuracy(queries: list[tuple[np.ndarray, np.ndarray]], C: float, seed:
 class Le2010NDCG(Le2010):
     """Pairs ranked by the NDCG@10 structural SVM (Le 2010 §V-B)."""
 
+    default_C = 10.0
+
     def learn(self, queries):
         coef, intercept, info = learn_ndcg(queries, self.C)
         self.summary["learner"] = info
@@ -231,6 +238,8 @@ class Le2010NDCG(Le2010):
 @register("le2010-accuracy")
 class Le2010Accuracy(Le2010):
     """Pairs ranked by a linear SVM trained for classification accuracy (Le 2010 Table I's first column)."""
+
+    default_C = 0.01
 
     def learn(self, queries):
         coef, intercept, info = learn_accuracy(queries, self.C, self.seed)
