@@ -33,6 +33,8 @@ summary counts the frames of each source.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from . import le2010_candidates as le
@@ -43,7 +45,6 @@ from .features import le as le_features
 from .frame import Frame, FrameError
 from .learn.ndcg_svm import NDCGStructSVM
 
-HAND = "parallel"
 GRADE_SOURCES = ("physics", "rectangles")
 
 
@@ -53,7 +54,7 @@ def standardiser(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return mu, np.where(sd > 1e-12, sd, 1.0)
 
 
-def physics_labels(frame: Frame, hand: str = HAND, folder=None) -> tuple[np.ndarray, np.ndarray] | None:
+def physics_labels(frame: Frame, hand: str = "parallel", folder=None) -> tuple[np.ndarray, np.ndarray] | None:
     """``(contacts (N, F, 2), grades (N,))`` of the frame's scene from its ``le-labels`` file for ``hand``, or
     ``None`` when the frame is not a labelled scene (no ``meta["scene"]``, no file, or no labels for the hand).
     A corrupt file raises ``ValueError`` naming it."""
@@ -89,9 +90,11 @@ def rectangle_grades(frame: Frame, params: np.ndarray) -> np.ndarray:
 
 
 class Le2010(Detector):
-    """The shared pipeline: candidates, features, a linear score (a subclass sets :meth:`learn`)."""
+    """The shared pipeline: candidates, features, a linear score (a subclass sets :meth:`learn` and may set
+    :attr:`hand`)."""
 
     needs_depth = True
+    hand: ClassVar[str] = "parallel"  # or "three-finger": its candidates are triples
 
     default_C: float = 1.0  # each learner's, chosen on the training scenes (module docstring)
 
@@ -107,11 +110,19 @@ class Le2010(Detector):
         return {"label_pairs": 20}
 
     # ------------------------------------------------------------ the pipeline
+    @property
+    def fingers(self) -> int:
+        return 2 if self.hand == "parallel" else 3
+
     def candidates(self, frame: Frame) -> le.Candidates:
-        """The frame's contact pairs (:func:`grasplib.le2010_candidates.pairs`, default configuration)."""
+        """The frame's contact pairs or triples (:mod:`grasplib.le2010_candidates`, default configuration)."""
         if frame.depth is None:
             raise FrameError(f"frame {frame.name!r}: no depth (Le 2010 needs depth)")
-        return le.pairs(frame)
+        return le.pairs(frame) if self.hand == "parallel" else le.triples(frame)
+
+    def rectangles(self, frame: Frame, cands: le.Candidates) -> np.ndarray:
+        """The candidates' image rectangles ``(N, 5)``: a pair's as the gripper executes it, a triple's own."""
+        return le.executed_params(cands, frame.K.fx) if self.hand == "parallel" else cands.params
 
     def score(self, X: np.ndarray) -> np.ndarray:
         """The linear score of feature rows ``X``, higher is better."""
@@ -127,7 +138,7 @@ class Le2010(Detector):
             det.meta = {"candidates": 0}
             return det
         X = le_features.frame_features(frame, cands.contacts)
-        params = le.executed_params(cands, frame.K.fx)
+        params = self.rectangles(frame, cands)
         det = Detections.ranked(rect.centre_to_corners(params), self.score(X), contacts=cands.contacts)
         det.meta = {"candidates": len(cands)}
         return det
@@ -135,7 +146,7 @@ class Le2010(Detector):
     # ------------------------------------------------------------ training
     def query(self, frame: Frame) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
         """One training frame's ``(features, grades, contacts, source)`` (module docstring)."""
-        labels = physics_labels(frame, HAND, self.labels_folder)
+        labels = physics_labels(frame, self.hand, self.labels_folder)
         if labels is not None:
             contacts, grades = labels
             source = "physics"
@@ -143,17 +154,18 @@ class Le2010(Detector):
             from .sim.le_labelling import stratified
 
             cands = self.candidates(frame)
-            chosen = stratified(cands.params[:, :2], self.label_pairs,
+            centres = cands.params[:, :2] if self.hand == "parallel" else cands.contacts.mean(axis=1)
+            chosen = stratified(centres, self.label_pairs,
                                 np.random.default_rng([self.seed, int(frame.meta.get("image_id") or 0)]))
             contacts = cands.contacts[chosen]
-            grades = rectangle_grades(frame, le.executed_params(cands, frame.K.fx)[chosen])
+            grades = rectangle_grades(frame, self.rectangles(frame, cands)[chosen])
             source = "rectangles"
         X = le_features.frame_features(frame, contacts) if len(contacts) else np.zeros((0, self.n_features))
         return X.astype(float), np.asarray(grades, np.int64), np.asarray(contacts, float), source
 
     @property
     def n_features(self) -> int:
-        return len(le_features.FEATURE_NAMES[2])
+        return len(le_features.FEATURE_NAMES[self.fingers])
 
     def queries(self, frames: list[Frame]) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every training frame with depth as a query ``(X, g)``; the counts go to :attr:`summary`."""
