@@ -20,15 +20,16 @@ from grasplib.learn.ndcg_svm import (
 )
 
 
-def planted_queries(n_queries=12, n=25, d=6, noise=0.0, seed=0):
-    """Queries whose grades are thresholds of a hidden linear score (separable when ``noise == 0``)."""
+def planted_queries(n_queries=12, n=25, d=6, noise=0.0, seed=0, cuts=(0.6, 0.85)):
+    """Queries whose grades are thresholds (at the quantiles ``cuts``) of a hidden linear score plus ``noise``
+    (separable when ``noise == 0``)."""
     rng = np.random.default_rng(seed)
     w_true = rng.standard_normal(d)
     out = []
     for _ in range(n_queries):
         X = rng.standard_normal((n, d))
         s = X @ w_true + noise * rng.standard_normal(n)
-        out.append((X, np.digitize(s, np.quantile(s, [0.6, 0.85]))))
+        out.append((X, np.digitize(s, np.quantile(s, cuts))))
     return out
 
 
@@ -125,17 +126,9 @@ def test_fits_are_deterministic_and_ignore_the_order_of_candidates():
     assert np.linalg.norm(a.coef_ - c.coef_) <= np.sqrt(2 * a.gap_) + np.sqrt(2 * c.gap_)
 
 
-def tied_queries(n_queries=16, n=40, d=6, seed=0):
-    """Queries like graded grasp candidates: a third of each one's items tied at Good, ranked by a hidden score
-    plus noise."""
-    rng = np.random.default_rng(seed)
-    w_true = rng.standard_normal(d)
-    out = []
-    for _ in range(n_queries):
-        X = rng.standard_normal((n, d))
-        s = X @ w_true + 0.8 * rng.standard_normal(n)
-        out.append((X, (s > np.quantile(s, 2 / 3)).astype(int)))
-    return out
+def tied_queries(seed=0):
+    """Queries like graded grasp candidates: a third of each one's 40 items tied at Good."""
+    return planted_queries(n_queries=16, n=40, noise=0.8, seed=seed, cuts=(2 / 3,))
 
 
 def latent_objective(w, queries, C, k=10):
