@@ -97,21 +97,26 @@ def _tip_height(g) -> float:
 
 def test_the_hand_goes_halfway_down_below_rim_contacts_but_stays_above_the_table():
     from grasplib.sim import three_finger as tf
+    from grasplib.sim import three_finger_plan as tp
     from grasplib.sim.labelling import GripperTrialConfig
 
     trial, hand = GripperTrialConfig(), tf.ThreeFingerHand()
     down = np.array([0.0, 0.0, -1.0])
+
+    def hand_grasp(points):
+        return tp.hand_grasp(points, down, trial.grasp_depth, trial.table_clearance, 0.0)
+
     rim = np.array([[0.02, 0.015, 0.0], [0.02, -0.015, 0.0], [-0.025, 0.0, 0.0]])
-    tall = lel.hand_grasp(rim + [0, 0, 0.10], down, trial, 0.0)  # halfway down a 10 cm object
+    tall = hand_grasp(rim + [0, 0, 0.10])  # halfway down a 10 cm object
     assert _tip_height(tall) == pytest.approx(0.05, abs=1e-6)
-    low = lel.hand_grasp(rim + [0, 0, 0.039], down, trial, 0.0)  # grasp_depth past the rim is deeper than halfway
+    low = hand_grasp(rim + [0, 0, 0.039])  # grasp_depth past the rim is deeper than halfway
     assert _tip_height(low) == pytest.approx(0.039 - trial.grasp_depth, abs=1e-6)
     # a 20 cm object: halfway down would take the palm past the rim, so it stops 1 cm short of it
-    towering = lel.hand_grasp(rim + [0, 0, 0.20], down, trial, 0.0)
+    towering = hand_grasp(rim + [0, 0, 0.20])
     assert towering.pose.position[2] == pytest.approx(0.21, abs=1e-6)
     # a flat one: the table stops the open (straight) fingers' tip spheres table_clearance above it, which leaves
     # the fingertips, lifted by closing, higher than that when they reach the contacts
-    flat = lel.hand_grasp(rim + [0, 0, 0.006], down, trial, 0.0)
+    flat = hand_grasp(rim + [0, 0, 0.006])
     tips = flat.pose.position + hand.straight_tips(flat.spread) @ flat.pose.rotation.T
     assert np.min(tips[:, 2]) - hand.finger_radius == pytest.approx(trial.table_clearance, abs=1e-6)
     assert _tip_height(flat) > trial.table_clearance + hand.finger_radius

@@ -16,12 +16,12 @@ rectangles (:mod:`grasplib.sim.labelling`), with the hand it is for, on the data
    the frame's ideal depth (the depth the labeller lifts rectangles with; the smallest reading within the
    candidates' ``contact_window_px``, as Le's contacts take theirs) and ``K``, moved into the world, turned into
    a hand pose by :func:`grasplib.sim.three_finger_plan.contacts_to_pose` (approach hint: the camera's view
-   direction), moved past the contacts (:func:`hand_grasp`: ``grasp_depth`` as the labeller moves its gripper,
-   or halfway down to the table when that is deeper and the palm stays short of the contacts; the straight
-   fingers' tips kept above the table), and
-   executed by :func:`grasplib.sim.three_finger.execute_grasp` on the object under the contacts,
-   in a world rebuilt from the same scene (:func:`grasplib.sim.scene.build`; one world per hand, so neither hand
-   is in the other's trials). Its trials take the record's trial settings (lift, shake, hold, held height,
+   direction), moved past the contacts (:func:`~grasplib.sim.three_finger_plan.hand_grasp`: ``grasp_depth`` as
+   the labeller moves its gripper, or halfway down to the table when that is deeper and the palm stays short of
+   the contacts; the straight fingers' tips kept above the table), and executed by
+   :func:`grasplib.sim.three_finger.execute_grasp` on the object under the contacts, in a world rebuilt from
+   the same scene (:func:`grasplib.sim.scene.build`; one world per hand, so neither hand is in the other's
+   trials). Its trials take the record's trial settings (lift, shake, hold, held height,
    perturbations) except the hand's own closing time, and the same protocol: up to ``max_tries`` tries with the
    labeller's early stop (:func:`~grasplib.sim.labelling.decided`), graded by
    :func:`~grasplib.sim.labelling.grade`, a provisional Good confirmed by ``confirm_tries`` more tries.
@@ -171,46 +171,11 @@ def label_pairs(frame, world, bodies, cands, chosen, seed: int, trial) -> tuple[
     return out, labeller.trials_run
 
 
-def hand_grasp(points: np.ndarray, hint: np.ndarray, trial, table_top: float, palm_margin: float = 0.01):
-    """The hand placement for world contacts ``points`` ``(3, 3)``: ``contacts_to_pose``'s, then moved further
-    along the approach past the contacts, which are on the object's visible rim (closing there grazes the top
-    edge and slips off): ``grasp_depth`` as the labeller moves its gripper, or, when that is deeper, halfway
-    from the lowest contact to the table (the fingertips close about the middle of the object's height below
-    the contacts) as long as the palm stays ``palm_margin`` short of the contacts' plane (a tall object's top
-    would meet it). The straight fingers, which every closing passes through, reach deepest (flexing lifts the
-    tips), so the move is kept short enough that their fingertip spheres stay ``table_clearance`` above the
-    table. Raises ``ValueError`` as
-    ``contacts_to_pose`` does."""
-    from . import three_finger as tf
-    from . import three_finger_plan as tp
-
-    g = tp.contacts_to_pose(points, approach_hint=hint)
-    hand = tf.ThreeFingerHand()
-    a, depth = g.pose.approach, trial.grasp_depth
-    if a[2] < -1e-6:
-        low = float(np.min(points[:, 2])) - table_top  # the lowest contact's height above the table
-        palm = float(hand.tip_path(g.flexion)[1]) - palm_margin  # how far the palm may go past the contacts
-        depth = max(depth, min(low / 2 / -a[2], palm))
-        tips = g.pose.position + hand.straight_tips(g.spread) @ g.pose.rotation.T
-        room = float(np.min(tips[:, 2])) - hand.finger_radius - table_top - trial.table_clearance
-        depth = min(depth, room / -a[2])
-    return replace(g, pose=g.pose.moved(a * depth))
-
-
-def triple_object(object_ids: np.ndarray, contacts: np.ndarray, window: int) -> int:
-    """The object (1-based id of ``object_ids``, 0 none) most seen within ``±window`` px of the contacts."""
-    h, w = object_ids.shape
-    seen = []
-    for x, y in np.rint(contacts).astype(int):
-        patch = object_ids[max(y - window, 0):min(y + window + 1, h), max(x - window, 0):min(x + window + 1, w)]
-        seen += patch[patch > 0].tolist()
-    return Counter(sorted(seen)).most_common(1)[0][0] if seen else 0
-
-
 def label_triples(frame, world, bodies, cands, chosen, seed: int, trial) -> tuple[list[dict], int]:
     """Grade the chosen triples with the three-finger hand (module docstring, step 3); returns entries and
     trials."""
     from . import three_finger as tf
+    from . import three_finger_plan as tp
 
     camera, cfg = frame.meta["camera"], le.DEFAULT
     near = le_features.nearest_depth_map(np.asarray(frame.meta["ideal_depth"], float), cfg.contact_window_px)
@@ -223,7 +188,7 @@ def label_triples(frame, world, bodies, cands, chosen, seed: int, trial) -> tupl
     for i in chosen:
         xy = cands.contacts[i]
         P = le_features.contact_points(near, frame.K, xy)
-        obj = triple_object(frame.object_ids, xy, cfg.contact_window_px)
+        obj = tp.triple_object(frame.object_ids, xy, cfg.contact_window_px)
         if not np.all(np.isfinite(P)):
             out.append(_entry(xy, i, 0, 0, 0, "no_depth"))
             continue
@@ -231,7 +196,8 @@ def label_triples(frame, world, bodies, cands, chosen, seed: int, trial) -> tupl
             out.append(_entry(xy, i, 0, 0, 0, "no_object"))
             continue
         try:
-            g = hand_grasp(P @ T[:3, :3].T + T[:3, 3], hint, trial, world.config.table_top)
+            g = tp.hand_grasp(P @ T[:3, :3].T + T[:3, 3], hint, trial.grasp_depth, trial.table_clearance,
+                              world.config.table_top)
         except ValueError as e:
             out.append(_entry(xy, i, 0, 0, 0, f"unreachable: {e}"))
             continue

@@ -2,7 +2,9 @@
 poses, and the open hand's clearance on the seen points.
 
 * :func:`contacts_to_pose` places the hand (pose, spread, flexion) so that F3's fingertip closes on the lone
-  contact of a triple and F1's and F2's on the pair.
+  contact of a triple and F1's and F2's on the pair; :func:`hand_grasp` moves that placement past the contacts
+  as a grasp goes for it (Le's labels and the robot trials alike), and :func:`triple_object` names the object a
+  triple in an image is on.
 * :func:`hand_profile` is the open (splayed) hand's leading surface as a :class:`grasplib.clearance.GripperProfile`, and
   :func:`plan_clearance` checks it against seen points with :func:`grasplib.clearance.advance`, in the manner of
   :func:`grasplib.clearance.plan` for the parallel hand.
@@ -12,7 +14,8 @@ Frames and names are :mod:`grasplib.sim.three_finger`'s; points are in metres.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -118,6 +121,38 @@ def contacts_to_pose(points, normals=None, hand: ThreeFingerHand = _HAND,
     origin = T[2] + ox * x0 + oy * y0 - n * depth
     residual = np.hypot(off, reach - np.mean(reach))
     return ContactGrasp(HandPose(origin, R), float(spread), flex, order, residual)
+
+
+def hand_grasp(points: np.ndarray, hint: np.ndarray, grasp_depth: float, table_clearance: float, table_top: float,
+               palm_margin: float = 0.01, hand: ThreeFingerHand = _HAND) -> ContactGrasp:
+    """The hand placement for world contacts ``points`` ``(3, 3)``: ``contacts_to_pose``'s, then moved further
+    along the approach past the contacts, which are on the object's visible rim (closing there grazes the top
+    edge and slips off): ``grasp_depth``, or, when that is deeper, halfway from the lowest contact to the table
+    (the fingertips close about the middle of the object's height below the contacts) as long as the palm stays
+    ``palm_margin`` short of the contacts' plane (a tall object's top would meet it). The straight fingers, which
+    every closing passes through, reach deepest (flexing lifts the tips), so the move is kept short enough that
+    their fingertip spheres stay ``table_clearance`` above the table (``table_top``). Raises ``ValueError`` as
+    ``contacts_to_pose`` does."""
+    g = contacts_to_pose(points, approach_hint=hint, hand=hand)
+    a, depth = g.pose.approach, grasp_depth
+    if a[2] < -1e-6:
+        low = float(np.min(points[:, 2])) - table_top  # the lowest contact's height above the table
+        palm = float(hand.tip_path(g.flexion)[1]) - palm_margin  # how far the palm may go past the contacts
+        depth = max(depth, min(low / 2 / -a[2], palm))
+        tips = g.pose.position + hand.straight_tips(g.spread) @ g.pose.rotation.T
+        room = float(np.min(tips[:, 2])) - hand.finger_radius - table_top - table_clearance
+        depth = min(depth, room / -a[2])
+    return replace(g, pose=g.pose.moved(a * depth))
+
+
+def triple_object(object_ids: np.ndarray, contacts: np.ndarray, window: int) -> int:
+    """The object (1-based id of ``object_ids``, 0 none) most seen within ``±window`` px of the contacts."""
+    h, w = object_ids.shape
+    seen = []
+    for x, y in np.rint(contacts).astype(int):
+        patch = object_ids[max(y - window, 0):min(y + window + 1, h), max(x - window, 0):min(x + window + 1, w)]
+        seen += patch[patch > 0].tolist()
+    return Counter(sorted(seen)).most_common(1)[0][0] if seen else 0
 
 
 # ------------------------------------------------------------------------------------------------------ clearance
