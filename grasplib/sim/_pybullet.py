@@ -3,7 +3,7 @@
 ``import pybullet`` prints "pybullet build time: …" on the process's stderr and every client connection prints
 ``argv[0]=`` on stdout, both from C code: they reach a notebook's output only sometimes (it depends on how the kernel
 captures file descriptors) and so break nbval's comparison. Import ``p`` and ``BulletClient`` from here, and wrap a
-connection in :func:`quiet_native_stdout`.
+connection in :func:`quiet_native_stdout`. :func:`pose_matrix` turns PyBullet's poses into matrices.
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+
+import numpy as np
 
 
 @contextlib.contextmanager
@@ -36,4 +38,13 @@ with silenced_fd(2):
     import pybullet as p
     from pybullet_utils.bullet_client import BulletClient
 
-__all__ = ["BulletClient", "p", "quiet_native_stdout", "silenced_fd"]
+
+def pose_matrix(position, quaternion) -> np.ndarray:
+    """``4×4`` homogeneous transform from a position (3,) and a PyBullet quaternion ``(x, y, z, w)``."""
+    T = np.eye(4)
+    T[:3, :3] = np.array(p.getMatrixFromQuaternion(list(quaternion))).reshape(3, 3)
+    T[:3, 3] = position
+    return T
+
+
+__all__ = ["BulletClient", "p", "pose_matrix", "quiet_native_stdout", "silenced_fd"]

@@ -18,8 +18,10 @@ contact stalls is stopped there (:meth:`Hand.grip`): its joint is then held a li
 with its torque limit, so the grip presses but does not go on curling round the object and roll or pinch it out.
 
 * :class:`ThreeFingerHand` states the geometry and limits once; :func:`urdf` makes the URDF from primitives.
-* :class:`Hand` is the free-floating hand in a client, held by a fixed constraint like the parallel gripper of
-  :mod:`grasplib.sim.labelling`; :func:`execute_grasp` runs pregrasp → approach → close → lift (→ shake) → hold.
+* :class:`Fingers` drives the fingers of a body holding the hand's links; :class:`Hand` is the free-floating hand
+  in a client, held by a fixed constraint like the parallel gripper of :mod:`grasplib.sim.labelling`;
+  :func:`execute_grasp` runs pregrasp → approach → close → lift (→ shake) → hold. On the Panda's flange the hand
+  is :func:`grasplib.sim.robot.three_finger_urdf`'s, for the robot trials of :mod:`grasplib.sim.three_finger_trial`.
 * :func:`draw_hand` draws a planned hand in meshcat (a loaded hand is drawn by
   :func:`grasplib.sim.meshcat_bridge.show` like any body).
 
@@ -35,9 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._pybullet import BulletClient, p
+from ._pybullet import BulletClient, p, pose_matrix
 from .labelling import _smooth, matrix_to_quat
-from .robot import pose_matrix
 from .world import World, make_client
 
 FINGERS = ("f1", "f2", "f3")
@@ -176,11 +177,17 @@ def urdf(hand: ThreeFingerHand = ThreeFingerHand()) -> str:
     Links and joints share names: ``f1_spread``, ``f1_proximal``, ``f1_distal``, the same for ``f2``, then
     ``f3_proximal``, ``f3_distal``; all revolute, with the ranges, efforts and speeds of ``hand``. The spread
     links lie inside the palm and have no collision shape."""
+    return "\n".join(['<?xml version="1.0"?>', '<robot name="three_finger_hand">', *urdf_elements(hand),
+                      "</robot>"]) + "\n"
+
+
+def urdf_elements(hand: ThreeFingerHand = ThreeFingerHand()) -> list[str]:
+    """:func:`urdf`'s links and joints, without the ``<robot>`` around them: the root link ``palm`` (its frame the
+    hand frame) and the fingers, for a URDF that mounts the hand on an arm."""
     h, r = hand, hand.finger_radius
     L1, L2, t, a1 = h.proximal_length, h.distal_length, h.palm_thickness, h.knuckle_offset
     palm = _shape((0, 0, -t / 2), f'<cylinder radius="{_f(h.palm_radius)}" length="{_f(t)}"/>')
-    parts = ['<?xml version="1.0"?>', '<robot name="three_finger_hand">',
-             _link("palm", h.palm_mass, (0, 0, -t / 2), (2 * h.palm_radius, 2 * h.palm_radius, t), [palm], True,
+    parts = [_link("palm", h.palm_mass, (0, 0, -t / 2), (2 * h.palm_radius, 2 * h.palm_radius, t), [palm], True,
                    "0.25 0.25 0.3 1")]
 
     def finger(k: str, parent: str, xyz) -> None:
@@ -206,7 +213,7 @@ def urdf(hand: ThreeFingerHand = ThreeFingerHand()) -> str:
                             (0, 0, side), h.spread_range, h.spread_torque, h.spread_speed))
         finger(k, f"{k}_spread", (-a1, 0, 0))
     finger("f3", "palm", (-h.f3_knuckle, 0, 0))
-    return "\n".join([*parts, "</robot>"]) + "\n"
+    return parts
 
 
 def load(client: BulletClient, hand: ThreeFingerHand = ThreeFingerHand(), position=(0.0, 0.0, 2.0)) -> int:
@@ -254,37 +261,27 @@ class HandPose:
 
 
 # --------------------------------------------------------------------------------------------------------- hand
-class Hand:
-    """The free-floating hand in a client, its palm held by a fixed constraint (parked far away when idle)."""
+class Fingers:
+    """The hand's fingers in the body that holds its links — the free-floating :class:`Hand`, or the hand on the
+    Panda's flange (:mod:`grasplib.sim.robot`) — found by their joints' names (:func:`urdf`): their motors,
+    :meth:`grip` and their state. ``palm`` is the palm's link index in ``body`` (-1: the base)."""
 
-    PARK = (0.0, 0.0, 2.0)
-
-    def __init__(self, client: BulletClient, hand: ThreeFingerHand = ThreeFingerHand(), hold_force: float = 400.0):
-        self.client, self.hand, self.hold_force = client, hand, hold_force
-        self.body = load(client, hand, self.PARK)
-        names = {client.getJointInfo(self.body, j)[1].decode(): j for j in range(client.getNumJoints(self.body))}
-        self.joints = names
+    def __init__(self, client: BulletClient, body: int, hand: ThreeFingerHand = ThreeFingerHand(), palm: int = -1):
+        self.client, self.body, self.hand, self.palm = client, body, hand, palm
+        names = {client.getJointInfo(body, j)[1].decode(): j for j in range(client.getNumJoints(body))}
+        self.joints = {k: names[k] for k in (*(f"{f}_spread" for f in FINGERS[:2]),
+                                             *(f"{f}_{j}" for f in FINGERS for j in ("proximal", "distal")))}
         self.spread_joints = (names["f1_spread"], names["f2_spread"])
         self.proximal = tuple(names[f"{k}_proximal"] for k in FINGERS)
         self.distal = tuple(names[f"{k}_distal"] for k in FINGERS)
-        for link in range(-1, client.getNumJoints(self.body)):
-            client.changeDynamics(self.body, link, lateralFriction=hand.friction, spinningFriction=0.002)
-        # the base's frame in PyBullet is its centre of mass, behind the palm face
-        self.com = np.array(client.getDynamicsInfo(self.body, -1)[3])
-        self.constraint = client.createConstraint(self.body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
-                                                  (-self.com).tolist(), list(self.PARK))
-        client.changeConstraint(self.constraint, maxForce=hold_force, erp=0.9)
+        for link in (palm, *sorted(self.joints.values())):
+            client.changeDynamics(body, link, lateralFriction=hand.friction, spinningFriction=0.002)
         self.spread = 0.0
-        self.open()
 
-    # -- pose ----------------------------------------------------------------------------------------------
-    def place(self, pose: HandPose, spread: float | None = None) -> None:
-        """Teleport the hand (at rest, fingers open: proximal joints at the start of their range, distal at 0) to
-        ``pose`` with the fingers at ``spread`` rad."""
+    def reset_open(self, spread: float | None = None) -> None:
+        """Teleport the fingers open (proximal joints at the start of their range, distal at 0) at ``spread`` rad
+        (default: the current one), at rest, and hold them there."""
         c = self.client
-        quat = matrix_to_quat(pose.rotation)
-        c.resetBasePositionAndOrientation(self.body, (pose.position + pose.rotation @ self.com).tolist(), quat)
-        c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
         if spread is not None:
             self.spread = float(np.clip(spread, *self.hand.spread_range))
         for j in self.spread_joints:
@@ -294,17 +291,6 @@ class Hand:
         for j in self.distal:
             c.resetJointState(self.body, j, self.hand.distal_range[0], 0.0)
         self.open()
-        c.changeConstraint(self.constraint, pose.position.tolist(), quat, maxForce=self.hold_force, erp=0.9)
-
-    def move(self, pose: HandPose) -> None:
-        """Drive the palm towards ``pose`` (the constraint's target)."""
-        self.client.changeConstraint(self.constraint, np.asarray(pose.position).tolist(),
-                                     matrix_to_quat(pose.rotation), maxForce=self.hold_force, erp=0.9)
-
-    def pose(self) -> HandPose:
-        pos, quat = self.client.getBasePositionAndOrientation(self.body)
-        T = pose_matrix(pos, quat)
-        return HandPose(T[:3, 3] - T[:3, :3] @ self.com, T[:3, :3])
 
     # -- motors --------------------------------------------------------------------------------------------
     def _drive(self, j: int, target: float, force: float, speed: float) -> None:
@@ -398,6 +384,42 @@ class Hand:
         c = self.client
         links = [(d,) if tips_only else (q, d) for q, d in zip(self.proximal, self.distal, strict=True)]
         return tuple(any(c.getContactPoints(self.body, body, j, -1) for j in f) for f in links)
+
+
+class Hand(Fingers):
+    """The free-floating hand in a client, its palm held by a fixed constraint (parked far away when idle)."""
+
+    PARK = (0.0, 0.0, 2.0)
+
+    def __init__(self, client: BulletClient, hand: ThreeFingerHand = ThreeFingerHand(), hold_force: float = 400.0):
+        super().__init__(client, load(client, hand, self.PARK), hand)
+        self.hold_force = hold_force
+        # the base's frame in PyBullet is its centre of mass, behind the palm face
+        self.com = np.array(client.getDynamicsInfo(self.body, -1)[3])
+        self.constraint = client.createConstraint(self.body, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0],
+                                                  (-self.com).tolist(), list(self.PARK))
+        client.changeConstraint(self.constraint, maxForce=hold_force, erp=0.9)
+        self.open()
+
+    def place(self, pose: HandPose, spread: float | None = None) -> None:
+        """Teleport the hand (at rest, fingers open: proximal joints at the start of their range, distal at 0) to
+        ``pose`` with the fingers at ``spread`` rad."""
+        c = self.client
+        quat = matrix_to_quat(pose.rotation)
+        c.resetBasePositionAndOrientation(self.body, (pose.position + pose.rotation @ self.com).tolist(), quat)
+        c.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0])
+        self.reset_open(spread)
+        c.changeConstraint(self.constraint, pose.position.tolist(), quat, maxForce=self.hold_force, erp=0.9)
+
+    def move(self, pose: HandPose) -> None:
+        """Drive the palm towards ``pose`` (the constraint's target)."""
+        self.client.changeConstraint(self.constraint, np.asarray(pose.position).tolist(),
+                                     matrix_to_quat(pose.rotation), maxForce=self.hold_force, erp=0.9)
+
+    def pose(self) -> HandPose:
+        pos, quat = self.client.getBasePositionAndOrientation(self.body)
+        T = pose_matrix(pos, quat)
+        return HandPose(T[:3, 3] - T[:3, :3] @ self.com, T[:3, :3])
 
     def remove(self) -> None:
         self.client.removeConstraint(self.constraint)
