@@ -28,11 +28,9 @@ from ..clearance import GripperProfile
 from ._pybullet import BulletClient, p, quiet_native_stdout
 from .robot import (
     ARM_JOINTS,
-    FINGER_JOINTS,
-    PANDA_URDF,
-    TCP_LINK,
     RobotConfig,
     gripper_profile,
+    load_body,
     matrix_to_quaternion,
     pose_matrix,
 )
@@ -111,9 +109,10 @@ def rotation_error(R_target: np.ndarray, R_current: np.ndarray) -> np.ndarray:
 
 
 class Kinematics:
-    """A private kinematic copy of the Panda (own ``p.DIRECT`` client, gravity off, no other bodies) for forward
-    kinematics, Jacobians and IK. ``reach`` (m) bounds how far the TCP can be from the shoulder (joint 2's axis):
-    the sum of the URDF's joint offsets from joint 2 to the TCP. Close it with :meth:`close`."""
+    """A private kinematic copy of the Panda with its hand (``config.hand``; own ``p.DIRECT`` client, gravity off,
+    no other bodies) for forward kinematics, Jacobians and IK of its TCP. ``reach`` (m) bounds how far the TCP can
+    be from the shoulder (joint 2's axis): the sum of the URDF's joint offsets from joint 2 to the TCP. The hand's
+    joints stay open (``hand_rest``; the TCP does not depend on them). Close it with :meth:`close`."""
 
     def __init__(self, config: RobotConfig | None = None):
         config = RobotConfig() if config is None else config
@@ -121,16 +120,23 @@ class Kinematics:
         with quiet_native_stdout():
             self.client = BulletClient(connection_mode=p.DIRECT)
         self.client.setAdditionalSearchPath(pybullet_data.getDataPath())
-        orn = self.client.getQuaternionFromEuler([0.0, 0.0, config.base_yaw])
-        self.body = self.client.loadURDF(PANDA_URDF, list(config.base_position), orn, useFixedBase=True)
+        self.body, self.tcp_link = load_body(self.client, config)
         infos = [self.client.getJointInfo(self.body, j) for j in range(self.client.getNumJoints(self.body))]
         self.lower = np.array([infos[j][8] for j in ARM_JOINTS])
         self.upper = np.array([infos[j][9] for j in ARM_JOINTS])
         self.max_velocity = np.array([infos[j][11] for j in ARM_JOINTS])
         self.rest = np.asarray(config.rest, float)
-        self.movable = [j for j, i in enumerate(infos) if i[2] != p.JOINT_FIXED]  # arm + fingers (9)
+        self.movable = [j for j, i in enumerate(infos) if i[2] != p.JOINT_FIXED]  # arm + the hand's joints
+        # the hand's joints, their limits and the open hand's angles, after the arm's in the Jacobian's columns
+        self.hand_joints = self.movable[len(ARM_JOINTS):]
+        if config.hand == "parallel":
+            self.hand_lower, self.hand_upper, self.hand_rest = [0.0, 0.0], [0.04, 0.04], [0.04, 0.04]
+        else:
+            self.hand_lower = [infos[j][8] for j in self.hand_joints]
+            self.hand_upper = [infos[j][9] for j in self.hand_joints]
+            self.hand_rest = list(self.hand_lower)  # open: spread 0, proximal splayed, distal straight
         self.shoulder = np.asarray(config.base_position, float) + np.array([0.0, 0.0, 0.333])
-        self.reach = float(sum(np.linalg.norm(infos[j][14]) for j in range(2, TCP_LINK + 1)))
+        self.reach = float(sum(np.linalg.norm(infos[j][14]) for j in range(2, self.tcp_link + 1)))
 
     def close(self) -> None:
         self.client.disconnect()
@@ -138,6 +144,8 @@ class Kinematics:
     def gripper_profile(self, opening: float) -> GripperProfile:
         """The hand's leading surface at ``opening`` m, to the millimetre (:func:`grasplib.sim.robot.gripper_profile`
         on this copy). Measured once per process and opening: it depends only on the URDF, not on the arm."""
+        if self.config.hand != "parallel":
+            raise ValueError("the three-finger hand's profile is grasplib.sim.three_finger_plan.hand_profile")
         key = int(round(opening * 1000))
         if key not in _PROFILES:
             saved = [s[0] for s in self.client.getJointStates(self.body, self.movable)]
@@ -153,16 +161,16 @@ class Kinematics:
     def fk(self, q: np.ndarray) -> np.ndarray:
         """TCP world pose ``4×4`` at joint angles ``q`` (7,) rad."""
         self._set(q)
-        ls = self.client.getLinkState(self.body, TCP_LINK, computeForwardKinematics=True)
+        ls = self.client.getLinkState(self.body, self.tcp_link, computeForwardKinematics=True)
         return pose_matrix(ls[4], ls[5])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric Jacobian ``6×7`` of the TCP at ``q`` (Eq. 9): rows ``(v_x, v_y, v_z, ω_x, ω_y, ω_z)``, world
-        frame, from ``p.calculateJacobian`` (finger joints held at 0.04 m, their columns dropped)."""
+        frame, from ``p.calculateJacobian`` (the hand's joints held open, their columns dropped)."""
         self._set(q)
-        full = [float(x) for x in q] + [0.04, 0.04]
+        full = [float(x) for x in q] + self.hand_rest
         zero = [0.0] * len(full)
-        lin, ang = self.client.calculateJacobian(self.body, TCP_LINK, [0.0, 0.0, 0.0], full, zero, zero)
+        lin, ang = self.client.calculateJacobian(self.body, self.tcp_link, [0.0, 0.0, 0.0], full, zero, zero)
         J = np.vstack([np.asarray(lin), np.asarray(ang)])
         return J[:, : len(ARM_JOINTS)]
 
@@ -242,22 +250,22 @@ def builtin_ik(kin: Kinematics, T_target: np.ndarray, q0: np.ndarray | None = No
     q = np.clip(np.asarray(kin.rest if q0 is None else q0, float), kin.lower, kin.upper)
     pos = [float(x) for x in T_target[:3, 3]]
     orn = list(matrix_to_quaternion(T_target[:3, :3]))
-    lower = list(kin.lower) + [0.0, 0.0]
-    upper = list(kin.upper) + [0.04, 0.04]
+    lower = list(kin.lower) + kin.hand_lower
+    upper = list(kin.upper) + kin.hand_upper
     ranges = [u - lo for u, lo in zip(upper, lower, strict=True)]
-    rest = list(kin.rest) + [0.04, 0.04]
+    rest = list(kin.rest) + kin.hand_rest
     pe = oe = np.inf
     calls = 0
     for calls in range(1, config.builtin_calls + 1):  # noqa: B007 — ``calls`` is reported
         kin._set(q)
-        for j in FINGER_JOINTS:
-            kin.client.resetJointState(kin.body, j, 0.04)
+        for j, qj in zip(kin.hand_joints, kin.hand_rest, strict=True):
+            kin.client.resetJointState(kin.body, j, qj)
         if config.builtin_null_space:
             sol = kin.client.calculateInverseKinematics(
-                kin.body, TCP_LINK, pos, orn, lowerLimits=lower, upperLimits=upper, jointRanges=ranges,
+                kin.body, kin.tcp_link, pos, orn, lowerLimits=lower, upperLimits=upper, jointRanges=ranges,
                 restPoses=rest, maxNumIterations=config.builtin_iterations, residualThreshold=1e-5)
         else:
-            sol = kin.client.calculateInverseKinematics(kin.body, TCP_LINK, pos, orn,
+            sol = kin.client.calculateInverseKinematics(kin.body, kin.tcp_link, pos, orn,
                                                         maxNumIterations=config.builtin_iterations,
                                                         residualThreshold=1e-5)
         q = np.asarray(sol[: len(ARM_JOINTS)], float)

@@ -250,7 +250,9 @@ def body_shapes(client, body: int, detail: str = "visual", cell: float = 0.002) 
     colour_of = {}
     out = []
     links = sorted({v[1] for v in visual})
-    collision_meshes = {link: [c for c in client.getCollisionShapeData(body, link) if c[2] == p.GEOM_MESH]
+    # a URDF's cylinder is a mesh without a file to Bullet (its convex hull): its link keeps its visual cylinder
+    collision_meshes = {link: [c for c in client.getCollisionShapeData(body, link)
+                               if c[2] == p.GEOM_MESH and os.path.isfile(_name(c[4]))]
                         for link in links} if detail == "collision" else {}
     for v in visual:
         link, geom, dims, fname, pos, orn, rgba = v[1], v[2], v[3], v[4], v[5], v[6], v[7]
@@ -263,10 +265,13 @@ def body_shapes(client, body: int, detail: str = "visual", cell: float = 0.002) 
     if detail == "collision":
         for link in links:
             for c in collision_meshes[link]:
-                fname = c[4].decode() if isinstance(c[4], bytes) else c[4]
                 T = pose_matrix(c[5], c[6])
-                out += _shape(link, c[2], c[3], fname, T, colour_of.get(link, _WHITE), 0.0)
+                out += _shape(link, c[2], c[3], _name(c[4]), T, colour_of.get(link, _WHITE), 0.0)
     return out
+
+
+def _name(fname) -> str:
+    return fname.decode() if isinstance(fname, bytes) else fname
 
 
 def _shape(link, geom, dims, fname, T, rgba, cell) -> list[tuple]:

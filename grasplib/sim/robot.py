@@ -6,6 +6,10 @@ Baxter arm (§3.4, §4), its base mounted on the table edge. The end-effector (t
 approach direction and ``+y`` the closing direction of the fingers. The parallel gripper opens to at most
 :attr:`RobotConfig.max_opening` = 0.08 m (two prismatic fingers of 0.04 m each).
 
+``RobotConfig(hand="three-finger")`` puts the three-finger hand of :mod:`grasplib.sim.three_finger` on the flange
+instead (:func:`three_finger_urdf`, the mounting geometry stated there once): the TCP is then the hand frame, the
+palm's front face centre with ``+z`` the approach, and :attr:`Panda.fingers` drives the fingers.
+
 The camera is fixed in the world, looking down at the table (eye-to-hand, like Zhang's Kinect in front of Baxter).
 Its pose ``T_world_cam`` (OpenCV camera frame: ``+x`` right, ``+y`` down, ``+z`` forward) is known exactly to the
 simulator; the *believed* pose the robot uses to turn camera points into robot points can be perturbed by a
@@ -16,14 +20,19 @@ Frames: world ``+z`` up, metres (see :mod:`grasplib.sim.world`). Everything take
 
 from __future__ import annotations
 
+import os
+import tempfile
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
+import pybullet_data
 
 from ..camera import KINECT_V1, Intrinsics
 from ..clearance import GripperProfile
-from ._pybullet import BulletClient, p
+from ._pybullet import BulletClient, p, pose_matrix
 from .render import Camera, Lighting, render
+from .three_finger import Fingers, ThreeFingerHand, urdf_elements
 
 PANDA_URDF = "franka_panda/panda.urdf"
 ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
@@ -31,6 +40,11 @@ FINGER_JOINTS = (9, 10)
 TCP_LINK = 11  # panda_grasptarget
 HAND_LINK = 8  # panda_hand
 FINGER_LINKS = (9, 10)
+HANDS = ("parallel", "three-finger")
+# The three-finger hand on the flange: the palm's back face on panda_link8's origin, turned about the flange axis
+# as panda_hand_joint turns the Panda's own hand, so the TCP (the palm's front face) is palm_thickness beyond it.
+THREE_FINGER_MOUNT_YAW = -np.pi / 4
+_PANDA_HAND_LINKS = ("panda_hand", "panda_leftfinger", "panda_rightfinger", "panda_grasptarget")
 
 
 @dataclass(frozen=True)
@@ -42,6 +56,8 @@ class RobotConfig:
     motors' maximum torques (the URDF's effort limits); ``max_opening`` m the gripper's maximum opening (both
     fingers at their 0.04 m limit); ``finger_force`` N per finger when closing; ``finger_friction`` the pads'
     lateral friction coefficient; ``speed_scale`` the fraction of the URDF's joint velocity limits used when moving.
+    ``hand`` the hand on the flange: ``"parallel"`` (the URDF's gripper; ``max_opening``, ``finger_*``) or
+    ``"three-finger"`` (:func:`three_finger_urdf`).
     """
 
     base_position: tuple[float, float, float] = (-0.60, 0.0, 0.0)
@@ -52,13 +68,20 @@ class RobotConfig:
     finger_force: float = 40.0
     finger_friction: float = 1.0
     speed_scale: float = 0.5
+    hand: str = "parallel"
+
+    def __post_init__(self):
+        if self.hand not in HANDS:
+            raise ValueError(f"hand must be one of {HANDS}, got {self.hand!r}")
 
 
 @dataclass
 class Panda:
     """A loaded Panda: its body id in ``client`` and the kinematic data read from the URDF.
 
-    ``lower`` / ``upper`` (7,) rad joint limits; ``max_velocity`` (7,) rad/s velocity limits (URDF).
+    ``lower`` / ``upper`` (7,) rad joint limits; ``max_velocity`` (7,) rad/s velocity limits (URDF); ``tcp_link``
+    the TCP's link index; ``fingers`` the three-finger hand's fingers (``None`` with the parallel gripper, whose
+    fingers :meth:`command_gripper` drives).
     """
 
     client: BulletClient
@@ -67,6 +90,8 @@ class Panda:
     lower: np.ndarray = field(repr=False)
     upper: np.ndarray = field(repr=False)
     max_velocity: np.ndarray = field(repr=False)
+    tcp_link: int = TCP_LINK
+    fingers: Fingers | None = field(default=None, repr=False)
 
     # -- state ---------------------------------------------------------------------------------------------
     def joint_positions(self) -> np.ndarray:
@@ -75,20 +100,25 @@ class Panda:
 
     def finger_opening(self) -> float:
         """Current distance between the fingers (m): the sum of the two prismatic joints."""
+        self._parallel()
         return float(sum(s[0] for s in self.client.getJointStates(self.body, FINGER_JOINTS)))
 
     def tcp_pose(self) -> np.ndarray:
-        """World pose ``4×4`` of the TCP (URDF frame of ``panda_grasptarget``)."""
-        ls = self.client.getLinkState(self.body, TCP_LINK, computeForwardKinematics=True)
+        """World pose ``4×4`` of the TCP (URDF frame of ``panda_grasptarget``, or the three-finger hand's palm)."""
+        ls = self.client.getLinkState(self.body, self.tcp_link, computeForwardKinematics=True)
         return pose_matrix(ls[4], ls[5])
 
     def reset(self, q: np.ndarray | None = None, opening: float | None = None) -> None:
-        """Teleport the arm to ``q`` (default: rest) and the fingers to ``opening`` m (default: fully open),
-        zero velocities, and hold them there with the position motors."""
+        """Teleport the arm to ``q`` (default: rest) and the fingers to ``opening`` m (default: fully open; the
+        three-finger hand: open at spread 0), zero velocities, and hold them there with the position motors."""
         q = np.asarray(self.config.rest if q is None else q, float)
-        opening = self.config.max_opening if opening is None else float(opening)
         for j, qj in zip(ARM_JOINTS, q, strict=True):
             self.client.resetJointState(self.body, j, float(qj), 0.0)
+        if self.fingers is not None:
+            self.fingers.reset_open(0.0)
+            self.command_arm(q)
+            return
+        opening = self.config.max_opening if opening is None else float(opening)
         for j in FINGER_JOINTS:
             self.client.resetJointState(self.body, j, opening / 2, 0.0)
         self.command_arm(q)
@@ -103,18 +133,15 @@ class Panda:
 
     def command_gripper(self, opening: float, force: float | None = None) -> None:
         """Position-motor targets for the fingers: each at ``opening / 2`` m, pushing with at most ``force`` N."""
+        self._parallel()
         force = self.config.finger_force if force is None else force
         half = float(np.clip(opening, 0.0, self.config.max_opening)) / 2
         self.client.setJointMotorControlArray(self.body, list(FINGER_JOINTS), p.POSITION_CONTROL,
                                               targetPositions=[half, half], forces=[force, force])
 
-
-def pose_matrix(position, quaternion) -> np.ndarray:
-    """``4×4`` homogeneous transform from a position (3,) and a PyBullet quaternion ``(x, y, z, w)``."""
-    T = np.eye(4)
-    T[:3, :3] = np.array(p.getMatrixFromQuaternion(list(quaternion))).reshape(3, 3)
-    T[:3, 3] = position
-    return T
+    def _parallel(self) -> None:
+        if self.fingers is not None:
+            raise ValueError("the three-finger hand has no opening: drive it through Panda.fingers")
 
 
 def matrix_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
@@ -138,19 +165,62 @@ def matrix_to_quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
     return tuple(float(v) for v in q)
 
 
-def load_panda(client: BulletClient, config: RobotConfig = RobotConfig()) -> Panda:
-    """Load the Panda (fixed base, self-collision off as in the URDF's intended use) at ``config.base_position``,
-    read its joint limits, set the finger pads' friction and put it at rest with the gripper open."""
+def three_finger_urdf(hand: ThreeFingerHand | None = None) -> str:
+    """The Panda with the three-finger hand on its flange, as URDF text: ``panda.urdf``'s arm (its hand, fingers
+    and grasp target left out, its meshes by absolute path so that the text loads from anywhere) and
+    :func:`grasplib.sim.three_finger.urdf_elements`' hand, its ``palm`` fixed to ``panda_link8`` with the back
+    face on the flange and turned :data:`THREE_FINGER_MOUNT_YAW` about the flange axis. The TCP is the ``palm``
+    link's frame, the hand frame of :mod:`grasplib.sim.three_finger`. ``hand`` defaults to
+    :class:`~grasplib.sim.three_finger.ThreeFingerHand`."""
+    hand = ThreeFingerHand() if hand is None else hand
+    folder = os.path.join(pybullet_data.getDataPath(), os.path.dirname(PANDA_URDF))
+    root = ET.parse(os.path.join(pybullet_data.getDataPath(), PANDA_URDF)).getroot()
+    for el in list(root):
+        name = el.find("child").get("link") if el.tag == "joint" else el.get("name")
+        if el.tag in ("link", "joint") and name in _PANDA_HAND_LINKS:
+            root.remove(el)
+    for mesh in root.iter("mesh"):
+        mesh.set("filename", os.path.join(folder, mesh.get("filename").removeprefix("package://")))
+    mount = (f'<joint name="three_finger_mount" type="fixed"><parent link="panda_link8"/><child link="palm"/>'
+             f'<origin xyz="0 0 {hand.palm_thickness!r}" rpy="0 0 {THREE_FINGER_MOUNT_YAW!r}"/></joint>')
+    arm = ET.tostring(root, encoding="unicode").rsplit("</robot>", 1)[0]
+    return "\n".join([arm, mount, *urdf_elements(hand), "</robot>"]) + "\n"
+
+
+def load_body(client: BulletClient, config: RobotConfig) -> tuple[int, int]:
+    """Load the arm with ``config.hand`` (fixed base, self-collision off as in the URDF's intended use) at
+    ``config.base_position``; returns its body id and TCP link index."""
     orn = client.getQuaternionFromEuler([0.0, 0.0, config.base_yaw])
-    body = client.loadURDF(PANDA_URDF, list(config.base_position), orn, useFixedBase=True)
+    if config.hand == "parallel":
+        return client.loadURDF(PANDA_URDF, list(config.base_position), orn, useFixedBase=True), TCP_LINK
+    fd, path = tempfile.mkstemp(suffix=".urdf", prefix="panda_three_finger_")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(three_finger_urdf())
+        body = client.loadURDF(path, list(config.base_position), orn, useFixedBase=True)
+    finally:
+        os.unlink(path)
+    links = [client.getJointInfo(body, j)[12].decode() for j in range(client.getNumJoints(body))]
+    return body, links.index("palm")
+
+
+def load_panda(client: BulletClient, config: RobotConfig = RobotConfig()) -> Panda:
+    """Load the Panda with its hand (:func:`load_body`) at ``config.base_position``, read its joint limits, set
+    the finger pads' friction and put it at rest with the hand open."""
+    body, tcp = load_body(client, config)
     infos = [client.getJointInfo(body, j) for j in ARM_JOINTS]
     lower = np.array([i[8] for i in infos])
     upper = np.array([i[9] for i in infos])
     vmax = np.array([i[11] for i in infos])
-    for link in FINGER_LINKS:
-        client.changeDynamics(body, link, lateralFriction=config.finger_friction, spinningFriction=0.001,
-                              frictionAnchor=1)
-    robot = Panda(client=client, body=body, config=config, lower=lower, upper=upper, max_velocity=vmax)
+    fingers = None
+    if config.hand == "parallel":
+        for link in FINGER_LINKS:
+            client.changeDynamics(body, link, lateralFriction=config.finger_friction, spinningFriction=0.001,
+                                  frictionAnchor=1)
+    else:
+        fingers = Fingers(client, body, ThreeFingerHand(), palm=tcp)
+    robot = Panda(client=client, body=body, config=config, lower=lower, upper=upper, max_velocity=vmax,
+                  tcp_link=tcp, fingers=fingers)
     robot.reset()
     return robot
 
