@@ -11,7 +11,7 @@ import numpy as np
 from .. import metrics
 from ..detectors import create
 from . import ik as ikmod
-from .execution import trial_on
+from .execution import detector_hand, trial_on
 from .primitives import PRIMITIVES, Primitive, TableSpec, place
 from .trial_config import Setup, TrialOutcome
 from .trial_scene import Scene
@@ -44,7 +44,7 @@ def clear_table(spec: TableSpec | CatalogueScene, method: str, setup: Setup | No
     """Clear a table scene: each attempt images the scene, grasps with ``method``'s top rectangle, and a held
     object is removed; after each attempt the arm returns to rest. Attempts are capped at ``2 × objects + 3``;
     attempt ``k``'s frame is seeded :func:`~grasplib.sim.trial_specs.trial_seed` ``(spec.seed, k)``."""
-    setup = Setup() if setup is None else setup
+    setup = (Setup() if setup is None else setup).with_hand(detector_hand(method, detector))
     scene = Scene.build(spec, setup)
     kin = ikmod.Kinematics(setup.robot)
     n0 = len(scene.objects)

@@ -2,8 +2,9 @@
 its clearance → IK (Zhang 2019 §3.4) → pregrasp, straight approach, close, lift, hold → the outcome.
 
 :func:`execute` moves the robot for one candidate; :func:`trial_on` runs the detector first and makes the
-:class:`~grasplib.sim.trial_config.TrialOutcome`. A trial never raises for a physical outcome: every failure is
-one of :data:`~grasplib.sim.trial_config.FAILURES`.
+:class:`~grasplib.sim.trial_config.TrialOutcome` (a three-finger detector's triples go to
+:mod:`grasplib.sim.three_finger_trial`, :func:`detector_hand`). A trial never raises for a physical outcome: every
+failure is one of :data:`~grasplib.sim.trial_config.FAILURES`.
 """
 
 from __future__ import annotations
@@ -11,15 +12,14 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-import numpy as np
-
 from .. import metrics
 from .. import rectangles as rect
 from ..camera import DepthMissingError
-from ..detectors import Detections, create
+from ..detectors import Detections, create, get
 from . import ik as ikmod
+from . import three_finger_trial
 from .grasp_pose import candidate_pose, clear_pose, first_clear, flip, grasp_pose_world, openings
-from .motion import Blowup, TrialRun, approach_poses, lifted, solve_path
+from .motion import Blowup, TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
 from .trial_config import RobotTrialConfig, Setup, TrialOutcome
 from .trial_scene import Scene
 
@@ -88,79 +88,22 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
             out.update(failure=fail, detail=f"approach path: {detail}")
             return out
         qs = qs_rev[::-1]
-        # 1. to the pregrasp, gripper open
-        run.stage = "pregrasp"
         scene.robot.command_gripper(opening)
-        res = run.move(qs[0], watch=run.bodies)
-        # 2. straight approach along the approach vector, a guarded move: where something the robot does not
-        # watch stops it (the table under a tilted pad's edge), or it touches an object (stop_on_contact), the
-        # approach ends there and the reach check below decides whether that is close enough to the grasp
-        touched = ""
-        if not res:
-            run.stage = "approach"
-            for q in qs[1:]:
-                res = run.move(q, watch=run.bodies, speed=0.25)
-                touched = res if config.stop_on_contact and res.startswith("collision") else ""
-                if touched or res.startswith("timeout"):
-                    res = ""
-                    break
-                if res:
-                    break
-        if res:
-            out.update(failure="collision_on_approach" if res.startswith("collision") else "timeout",
-                       detail=f"{run.stage}: {res}")
-            return out
-        T_now = scene.robot.tcp_pose()
-        pe = float(np.linalg.norm(T_now[:3, 3] - T_grasp[:3, 3]))
-        oe = float(np.linalg.norm(ikmod.rotation_error(T_grasp[:3, :3], T_now[:3, :3])))
-        if pe > config.reach_position_tol or oe > config.reach_orientation_tol:
-            missed = f"grasp pose missed by {pe * 1000:.1f} mm, {np.degrees(oe):.1f} deg"
-            out.update(failure="collision_on_approach" if touched else "timeout",
-                       detail=f"approach: {touched}, {missed}" if touched else missed)
+        reached, fail, detail = reach_grasp(run, qs, T_grasp)
+        if not reached:
+            out.update(failure=fail, detail=detail)
             return out
         out["reached"] = True
-        # 3. close
         run.stage = "close"
         scene.robot.command_gripper(0.0)
         run.hold_steps(config.close_time)
-        # 4. lift 20 cm straight up
-        run.stage = "lift"
-        target = out["target"]
-        z0 = {b: scene.world.client.getBasePositionAndOrientation(b)[0][2] for b in run.bodies}
-        lift_poses = []
-        n_lift = max(1, int(round(config.lift / config.approach_step)))
-        for k in range(1, n_lift + 1):
-            T = T_grasp.copy()
-            T[2, 3] += config.lift * k / n_lift
-            lift_poses.append(T)
-        qs_lift, fail, detail, its = solve_path(run, lift_poses, scene.robot.joint_positions())
-        out["ik_iterations"] += its
-        if fail:
-            out.update(failure=fail, detail=f"lift path: {detail}")
-            return out
-        for q in qs_lift:
-            res = run.move(q, speed=0.25)
-            if res:
-                break
-        # 5. hold
-        run.stage = "hold"
-        now_lifted = lifted(scene.world.client, run.bodies, z0, config)
-        opening = scene.robot.finger_opening()
-        if now_lifted and target not in now_lifted:
-            target = now_lifted[0]  # the grasp took a neighbour: judge what is in the hand
-        out["target"] = target
-        if not now_lifted:
-            out.update(failure="missed" if opening < config.min_opening else "slipped",
-                       detail=f"nothing rose with the gripper (finger opening {opening * 1000:.1f} mm)")
-            return out
-        out["grasped"] = True
-        for _ in range(int(round(config.hold / scene.world.dt / config.check_every))):
-            for _ in range(config.check_every):
-                run.step()
-            if target not in lifted(scene.world.client, [target], z0, config):
-                out.update(failure="slipped", detail=f"dropped after {run.steps * scene.world.dt:.1f} s")
-                return out
-        out["held"] = True
+
+        def nothing_rose() -> tuple[str, str]:
+            opening = scene.robot.finger_opening()
+            return ("missed" if opening < config.min_opening else "slipped",
+                    f"nothing rose with the gripper (finger opening {opening * 1000:.1f} mm)")
+
+        lift_and_hold(run, T_grasp, out, nothing_rose)
         return out
     except Blowup as e:
         out.update(failure="physics_blowup", detail=str(e))
@@ -171,12 +114,22 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
             observer("end", run.steps * scene.world.dt)
 
 
+def detector_hand(method: str, detector=None) -> str:
+    """The hand ``detector``'s (else ``method``'s registered class's) candidates are for: the class's ``hand``,
+    ``"parallel"`` when it has none; a ``"three-finger"`` detector gives contact triples (``Detections.contacts``
+    ``(N, 3, 2)``)."""
+    return getattr(get(method) if detector is None else type(detector), "hand", "parallel")
+
+
 def trial_on(scene: Scene, method: str, setup: Setup, detector, kin: ikmod.Kinematics,
              observer: Callable[[Scene, str, float], None] | None) -> tuple[TrialOutcome, int]:
     """A trial on a built scene: ``detector`` (else ``create(method)``) on its frame → the first clear candidate
-    (:func:`grasplib.sim.grasp_pose.first_clear`, when ``setup.trial.clearance``) → :func:`execute`. Returns the
-    outcome and the body id the grasp went to (-1 if none)."""
+    (:func:`grasplib.sim.grasp_pose.first_clear`, when ``setup.trial.clearance``) → :func:`execute`; with the
+    three-finger hand on the robot (the scene of a three-finger detector, :func:`detector_hand`), its triples
+    through :mod:`grasplib.sim.three_finger_trial` instead. Returns the outcome and the body id the grasp went to
+    (-1 if none)."""
     det = create(method) if detector is None else detector
+    three = scene.robot.fingers is not None
     t0 = time.perf_counter()
     dets = det.detect(scene.frame)
     common = dict(seed=scene.seed, method=method, objects=tuple(o.name for o in scene.objects),
@@ -185,13 +138,20 @@ def trial_on(scene: Scene, method: str, setup: Setup, detector, kin: ikmod.Kinem
         return TrialOutcome(**common, prediction_correct=None, reached=False, grasped=False, held=False,
                             failure="no_detection", detail="the detector returned no rectangle", target="",
                             width=0.0, ik_iterations=0, sim_time=0.0), -1
-    rank = first_clear(scene, dets, setup.trial, kin) if setup.trial.clearance else 0
+    if three and (dets.contacts is None or dets.contacts.shape[1] != 3):
+        raise ValueError(f"{method}: the three-finger hand needs contact triples (Detections.contacts (N, 3, 2)), "
+                         f"got {None if dets.contacts is None else dets.contacts.shape}")
+    if not setup.trial.clearance:
+        rank = 0
+    else:
+        rank = three_finger_trial.first_clear(scene, dets, setup.trial) if three else \
+            first_clear(scene, dets, setup.trial, kin)
     best = dets[rank]
     # a labelled scene without positives (an object wider than the gripper): no prediction can be correct
     correct = (bool(metrics.rectangle_metric(best.corners[0], scene.frame.positives))
                if scene.frame.meta["labelled"] else None)
     obs = None if observer is None else (lambda stage, t: observer(scene, stage, t))
-    r = execute(scene, best, setup.trial, kin, obs)
+    r = (three_finger_trial.execute if three else execute)(scene, best, setup.trial, kin, obs)
     target = r["target"]
     return TrialOutcome(**common, prediction_correct=correct, reached=r["reached"], grasped=r["grasped"],
                         held=r["held"], failure=r["failure"], detail=r["detail"],

@@ -1,5 +1,7 @@
 """How a robot trial moves the arm: stepping the simulation (watching for divergence), joint-space moves guarded
-by contacts, the straight Cartesian approach from the pregrasp, IK along a path, and the lifted-object check.
+by contacts, the straight Cartesian approach from the pregrasp, IK along a path, and the lifted-object check; the
+stages every hand shares, :func:`reach_grasp` (pregrasp → guarded approach → reach check) and
+:func:`lift_and_hold`.
 
 A :class:`TrialRun` holds one trial's moving state; the arm is driven by its position motors while the simulation
 is stepped, and nothing sleeps.
@@ -34,6 +36,7 @@ class TrialRun:
     observer: Callable[[str, float], None] | None = None
     steps: int = 0
     stage: str = "setup"
+    after_step: Callable[[], None] | None = None  # e.g. the three-finger hand's grip, after every physics step
 
     @property
     def client(self):
@@ -41,6 +44,8 @@ class TrialRun:
 
     def step(self) -> None:
         self.client.stepSimulation()
+        if self.after_step is not None:
+            self.after_step()
         self.steps += 1
         if self.steps % self.config.check_every == 0:
             self._check_blowup()
@@ -126,3 +131,78 @@ def lifted(client, bodies: list[int], z0: dict, config: RobotTrialConfig) -> lis
     """Bodies risen at least ``held_fraction × lift`` above their height ``z0[body]`` (m) before the lift."""
     return [b for b in bodies
             if client.getBasePositionAndOrientation(b)[0][2] - z0[b] >= config.held_fraction * config.lift]
+
+
+def reach_grasp(run: TrialRun, qs: list[np.ndarray], T_grasp: np.ndarray) -> tuple[bool, str, str]:
+    """Move to the pregrasp ``qs[0]`` (watching the scene's bodies), then along the straight approach ``qs[1:]``
+    to the grasp pose ``T_grasp`` (TCP, world), and judge the reach (Jiang's reaching success, module docstring of
+    :mod:`grasplib.sim.trials`). Returns ``(reached, failure, detail)``."""
+    config, robot = run.config, run.robot
+    run.stage = "pregrasp"
+    res = run.move(qs[0], watch=run.bodies)
+    # the straight approach is a guarded move: where something the robot does not watch stops it (the table
+    # under a tilted pad's edge), or it touches an object (stop_on_contact), the approach ends there and the
+    # reach check below decides whether that is close enough to the grasp
+    touched = ""
+    if not res:
+        run.stage = "approach"
+        for q in qs[1:]:
+            res = run.move(q, watch=run.bodies, speed=0.25)
+            touched = res if config.stop_on_contact and res.startswith("collision") else ""
+            if touched or res.startswith("timeout"):
+                res = ""
+                break
+            if res:
+                break
+    if res:
+        return False, "collision_on_approach" if res.startswith("collision") else "timeout", f"{run.stage}: {res}"
+    T_now = robot.tcp_pose()
+    pe = float(np.linalg.norm(T_now[:3, 3] - T_grasp[:3, 3]))
+    oe = float(np.linalg.norm(ikmod.rotation_error(T_grasp[:3, :3], T_now[:3, :3])))
+    if pe > config.reach_position_tol or oe > config.reach_orientation_tol:
+        missed = f"grasp pose missed by {pe * 1000:.1f} mm, {np.degrees(oe):.1f} deg"
+        return (False, "collision_on_approach" if touched else "timeout",
+                f"approach: {touched}, {missed}" if touched else missed)
+    return True, "", ""
+
+
+def lift_and_hold(run: TrialRun, T_grasp: np.ndarray, out: dict, nothing_rose: Callable[[], tuple[str, str]]) -> None:
+    """After closing at ``T_grasp``: lift ``config.lift`` straight up, then hold ``config.hold`` seconds checking
+    that the object stays up. Updates ``out`` (``target``, ``ik_iterations``, ``grasped``, ``held``, ``failure``,
+    ``detail``); ``nothing_rose()`` gives the failure and detail when nothing rose with the hand."""
+    config, client = run.config, run.client
+    run.stage = "lift"
+    target = out["target"]
+    z0 = {b: client.getBasePositionAndOrientation(b)[0][2] for b in run.bodies}
+    lift_poses = []
+    n_lift = max(1, int(round(config.lift / config.approach_step)))
+    for k in range(1, n_lift + 1):
+        T = T_grasp.copy()
+        T[2, 3] += config.lift * k / n_lift
+        lift_poses.append(T)
+    qs_lift, fail, detail, its = solve_path(run, lift_poses, run.robot.joint_positions())
+    out["ik_iterations"] += its
+    if fail:
+        out.update(failure=fail, detail=f"lift path: {detail}")
+        return
+    for q in qs_lift:
+        res = run.move(q, speed=0.25)
+        if res:
+            break
+    run.stage = "hold"
+    now_lifted = lifted(client, run.bodies, z0, config)
+    if now_lifted and target not in now_lifted:
+        target = now_lifted[0]  # the grasp took a neighbour: judge what is in the hand
+    out["target"] = target
+    if not now_lifted:
+        failure, detail = nothing_rose()
+        out.update(failure=failure, detail=detail)
+        return
+    out["grasped"] = True
+    for _ in range(int(round(config.hold / run.world.dt / config.check_every))):
+        for _ in range(config.check_every):
+            run.step()
+        if target not in lifted(client, [target], z0, config):
+            out.update(failure="slipped", detail=f"dropped after {run.steps * run.world.dt:.1f} s")
+            return
+    out["held"] = True

@@ -19,7 +19,7 @@ from .world import WorldConfig
 FAILURES = (
     "no_detection",  # the detector returned no rectangle
     "no_depth",  # the rectangle holds no valid depth reading: no 3-D pose
-    "no_clearance",  # none of the rectangles tried leaves the open hand room on the depth map
+    "no_clearance",  # none of the candidates tried leaves the open hand room on the depth map (or fits the hand)
     "unreachable",  # the grasp or pregrasp pose lies beyond the arm's reach
     "ik_failure",  # IK did not converge on a pose within reach
     "collision_on_approach",  # the robot touched an object (the target or a neighbour) before closing
@@ -133,7 +133,8 @@ TRIAL_WORLD = replace(WorldConfig(), solver_iterations=20)
 
 @dataclass(frozen=True)
 class Setup:
-    """Everything fixed across the trials of an experiment: world, robot, camera and trial configuration."""
+    """Everything fixed across the trials of an experiment: world, robot (and the hand on it, ``robot.hand``),
+    camera and trial configuration."""
 
     trial: RobotTrialConfig = RobotTrialConfig()
     robot: RobotConfig = RobotConfig()
@@ -141,6 +142,10 @@ class Setup:
     world: WorldConfig = TRIAL_WORLD
     ik: ikmod.IKConfig = field(default_factory=ikmod.IKConfig)
     sensor: SensorModel | None = field(default_factory=SensorModel)
+
+    def with_hand(self, hand: str) -> Setup:
+        """This setup with ``hand`` on the robot (:attr:`grasplib.sim.robot.RobotConfig.hand`)."""
+        return self if self.robot.hand == hand else replace(self, robot=replace(self.robot, hand=hand))
 
 
 

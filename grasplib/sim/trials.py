@@ -23,7 +23,9 @@ The pieces, one module each: :mod:`~grasplib.sim.trial_config` (configuration, o
 :mod:`~grasplib.sim.primitives` (the harness's objects and geometric labels), :mod:`~grasplib.sim.trial_specs`
 (the other scenes, the seed rule), :mod:`~grasplib.sim.trial_scene` (the built scene),
 :mod:`~grasplib.sim.grasp_pose` (candidate → TCP pose, clearance), :mod:`~grasplib.sim.motion` (stepping and
-moving), :mod:`~grasplib.sim.execution` (one trial on a built scene), :mod:`~grasplib.sim.clearing` (table
+moving), :mod:`~grasplib.sim.execution` (one trial on a built scene), :mod:`~grasplib.sim.three_finger_trial` (the
+same with the three-finger hand on the flange, for a detector whose class has ``hand = "three-finger"``: its
+contact triples instead of rectangles), :mod:`~grasplib.sim.clearing` (table
 clearing), :mod:`~grasplib.sim.trial_sets` (the experiments' scene lists) and :mod:`~grasplib.sim.trial_reports`
 (rates, tables, snapshots). The free-floating gripper trials that label the dataset are
 :mod:`grasplib.sim.labelling`'s, not these.
@@ -50,7 +52,7 @@ from ..detectors import create, names
 from . import drop_labels
 from . import ik as ikmod
 from .clearing import clear_table, clearing_spec
-from .execution import trial_on
+from .execution import detector_hand, trial_on
 from .primitives import PRIMITIVES, Primitive, TableSpec, primitive
 from .trial_config import RobotTrialConfig, Setup, TrialOutcome
 from .trial_reports import summarise
@@ -63,11 +65,12 @@ def run_robot_trial(spec: TableSpec | CatalogueScene | DatasetScene, method: str
                     detector=None, observer: Callable[[Scene, str, float], None] | None = None) -> TrialOutcome:
     """One complete robot trial on a fresh scene: image → ``method``'s candidates → robot → outcome.
 
-    ``setup`` defaults to :class:`~grasplib.sim.trial_config.Setup`; ``detector`` an already created (and fitted)
-    detector, else ``create(method)``; ``observer(scene, stage, t)`` is called during the motion (e.g. a meshcat
-    recorder).
+    ``setup`` defaults to :class:`~grasplib.sim.trial_config.Setup`, with the hand the detector's candidates are
+    for on the robot (:func:`~grasplib.sim.execution.detector_hand`: a ``"three-finger"`` detector's triples go to
+    the three-finger hand); ``detector`` an already created (and fitted) detector, else ``create(method)``;
+    ``observer(scene, stage, t)`` is called during the motion (e.g. a meshcat recorder).
     """
-    setup = Setup() if setup is None else setup
+    setup = (Setup() if setup is None else setup).with_hand(detector_hand(method, detector))
     scene = Scene.build(spec, setup)
     kin = ikmod.Kinematics(setup.robot)
     try:

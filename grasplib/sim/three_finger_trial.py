@@ -1,0 +1,151 @@
+"""A robot trial with the three-finger hand on the Panda's flange (:func:`grasplib.sim.robot.three_finger_urdf`):
+a detector's contact triple → the hand placement Le's labels give it → the open hand's clearance on the depth map
+→ IK (Zhang 2019 §3.4) → pregrasp, straight approach, close (the hand's grip), lift, hold → the outcome, in the
+stages and with the outcome fields of the parallel hand's trial (:mod:`grasplib.sim.execution`,
+:mod:`grasplib.sim.motion`).
+
+A candidate's triple ``Detections.contacts[k]`` ``(3, 2)`` (pixels, the pair first and the lone contact last, as
+:func:`grasplib.le2010_candidates.triples` orders them) goes to the world as the labeller takes it
+(:mod:`grasplib.sim.le_labelling`) — each contact at the smallest depth reading within the candidates'
+``contact_window_px`` — but on the frame the robot sees (the sensor's depth) and through the camera's *believed*
+pose; :func:`grasplib.sim.three_finger_plan.hand_grasp` places the hand (the approach along the contacts' plane's
+normal, towards the camera's view direction) with the robot's ``grasp_depth`` and the labeller's
+``table_clearance``; with ``clearance`` the open hand at that spread is checked against the seen points
+(:func:`grasplib.sim.three_finger_plan.plan_clearance`, the trial's ``clearance_margin`` and ``engagement``) and
+stopped short where they would meet it. The TCP is the hand frame, so the placement is the IK's target as it is.
+
+Failures are :data:`~grasplib.sim.trial_config.FAILURES`: a contact without depth is ``no_depth``; a triple the
+hand cannot take (wider than the straight fingers, narrower than the closed hand, collinear) or whose open hand
+meets the seen points is ``no_clearance``, as a rectangle wider than the parallel hand is; after closing, nothing
+risen with the hand is ``missed`` when no finger touched anything, else ``slipped``. ``width`` records the
+triple's widest span (m), ``opening`` the open hand's gap between F3's fingertip and the pair's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..detectors import Detections
+from ..features import le as le_features
+from ..le2010_candidates import DEFAULT as CANDIDATES
+from . import ik as ikmod
+from . import three_finger_plan as tp
+from .labelling import GripperTrialConfig
+from .motion import Blowup, TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
+from .trial_config import RobotTrialConfig
+from .trial_scene import Scene
+
+TABLE_CLEARANCE = GripperTrialConfig().table_clearance  # the labeller's: the hand goes where Le's labels put it
+
+
+@dataclass(frozen=True)
+class TriplePlan:
+    """A triple's hand placement in a scene: ``grasp`` (its pose moved clear) and ``T`` its TCP pose ``4×4``
+    (``None`` when it failed), ``target`` the body the contacts are on (-1 none), ``width`` m the contacts'
+    widest span, ``opening`` m the open hand's fingertip gap, ``failure`` / ``detail`` why not."""
+
+    grasp: tp.ContactGrasp | None
+    T: np.ndarray | None
+    target: int
+    width: float
+    opening: float
+    failure: str = ""
+    detail: str = ""
+
+
+def plan_triple(scene: Scene, contacts: np.ndarray, config: RobotTrialConfig) -> TriplePlan:
+    """The hand placement for pixel contacts ``(3, 2)`` on the scene's current frame (module docstring)."""
+    frame, window = scene.frame, CANDIDATES.contact_window_px
+    xy = np.asarray(contacts, float).reshape(3, 2)
+    obj = tp.triple_object(frame.object_ids, xy, window)
+    target = scene.bodies[obj - 1] if obj else -1
+    P_cam = le_features.contact_points(le_features.nearest_depth_map(frame.depth, window), frame.K, xy)
+    if not np.all(np.isfinite(P_cam)):
+        return TriplePlan(None, None, target, 0.0, 0.0, "no_depth", "a contact of the triple has no depth reading")
+    P = scene.camera.to_world(P_cam)
+    width = float(max(np.linalg.norm(P[i] - P[j]) for i, j in ((0, 1), (1, 2), (0, 2))))
+    hint = scene.camera.rotation_to_world(np.eye(3))[:, 2]  # the camera looks along its +z
+    try:
+        g = tp.hand_grasp(P, hint, config.grasp_depth, TABLE_CLEARANCE, scene.world.config.table_top,
+                          hand=scene.robot.fingers.hand)
+    except ValueError as e:
+        return TriplePlan(None, None, target, width, 0.0, "no_clearance", f"the hand cannot take the triple: {e}")
+    hand = scene.robot.fingers.hand
+    opening = tp.hand_profile(hand, g.spread).opening
+    if config.clearance:
+        pts, on_table, _ = scene.clearance_points(config)
+        cl, why = tp.plan_clearance(g.pose.to_hand(pts), hand, g.spread, config.clearance_margin, config.engagement,
+                                    table=on_table)
+        if cl is None:
+            return TriplePlan(None, None, target, width, opening, "no_clearance", why)
+        g = replace(g, pose=g.pose.moved(g.pose.approach * cl.shift))
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = g.pose.rotation, g.pose.position
+    return TriplePlan(g, T, target, width, opening)
+
+
+def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig) -> int:
+    """The index of the first of ``detections`` (best first, at most ``clearance_candidates``) whose triple the
+    hand can take clear of the seen points; ``0`` when none is (its trial then fails with its reason)."""
+    for k in range(min(len(detections), config.clearance_candidates)):
+        if not plan_triple(scene, detections.contacts[k], config).failure:
+            return k
+    return 0
+
+
+def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: ikmod.Kinematics,
+            observer: Callable[[str, float], None] | None = None) -> dict:
+    """Run the robot part of a trial with the three-finger hand for one candidate (a one-candidate
+    :class:`~grasplib.detectors.Detections` with ``contacts`` ``(1, 3, 2)``): its placement (:func:`plan_triple`)
+    → IK → pregrasp → straight approach → close with the hand's grip → lift → hold. Returns the dict of
+    :func:`grasplib.sim.execution.execute`."""
+    fingers = scene.robot.fingers
+    out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
+               opening=0.0, ik_iterations=0, sim_time=0.0, approach=(), given_pose=False)
+    run = TrialRun(scene.world, scene.robot, kin, config, list(scene.bodies), observer, after_step=fingers.grip)
+    try:
+        pl = plan_triple(scene, candidate.contacts[0], config)
+        out.update(target=pl.target, width=pl.width, opening=pl.opening)
+        if pl.failure:
+            out.update(failure=pl.failure, detail=pl.detail)
+            return out
+        r = ikmod.solve(kin, pl.T, scene.robot.joint_positions(), config.ik_method)
+        out["ik_iterations"] += r.iterations
+        if not r.success:
+            kind = "unreachable" if r.failure_kind == "unreachable" else "ik_failure"
+            out.update(failure=kind, detail=f"grasp pose: {r.reason}")
+            return out
+        out["approach"] = tuple(float(v) for v in pl.T[:3, 2])
+        n_app = max(1, int(round(config.pregrasp / config.approach_step)))
+        qs_rev, fail, detail, its = solve_path(run, approach_poses(pl.T, config, n_app)[::-1], r.q)
+        out["ik_iterations"] += its
+        if fail:
+            out.update(failure=fail, detail=f"approach path: {detail}")
+            return out
+        fingers.set_spread(pl.grasp.spread)  # turned while the arm moves to the pregrasp
+        reached, fail, detail = reach_grasp(run, qs_rev[::-1], pl.T)
+        if not reached:
+            out.update(failure=fail, detail=detail)
+            return out
+        out["reached"] = True
+        run.stage = "close"
+        fingers.close()
+        run.hold_steps(config.close_time)
+        touched = [b for b in run.bodies if any(fingers.touching(b))]
+
+        def nothing_rose() -> tuple[str, str]:
+            return ("slipped", f"nothing rose with the hand, which closed on body {touched[0]}") if touched else \
+                ("missed", "nothing rose with the hand: its fingers closed on nothing")
+
+        lift_and_hold(run, pl.T, out, nothing_rose)
+        return out
+    except Blowup as e:
+        out.update(failure="physics_blowup", detail=str(e))
+        return out
+    finally:
+        out["sim_time"] = run.steps * scene.world.dt
+        if observer is not None:
+            observer("end", run.steps * scene.world.dt)
