@@ -1,6 +1,6 @@
 """The three-finger hand on the Panda's flange: the mounted body and its TCP, robot trials of a three-finger
 detector's contact triples (held, refused with the right reason, the next triple when one is blocked), drawing,
-determinism. Trials hold for 2 simulated seconds, as in tests/test_trials.py."""
+determinism, table clearing. Trials hold for 2 simulated seconds, as in tests/test_trials.py."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import umsgpack
 
 from grasplib import rectangles as rect
 from grasplib.detectors import Detections
-from grasplib.sim import ik, trials
+from grasplib.sim import clearing, ik, trials
 from grasplib.sim import meshcat_bridge as mb
 from grasplib.sim import primitives as P
 from grasplib.sim import robot as rb
@@ -177,3 +177,9 @@ def test_the_mounted_hand_is_drawn_and_recorded_like_the_pandas_own(tmp_path):
     assert o.held and rec.frames > 20
     recorded = _drawn_paths(mb.export_html(rec, tmp_path / "three_finger.html").read_text())
     assert any(f"/link{hand[0] + 1:02d}/" in q for q in recorded)
+
+
+def test_table_clearing_with_a_three_finger_detector_takes_the_can_off_the_table():
+    spec = P.TableSpec((CAN,), seed=5, spread=0.0)
+    out = clearing.clear_table(spec, "triples", FAST, detector=Triples(rim(CAN.size[0], CAN.size[2])))
+    assert out.cleared == 1 and len(out.attempts) == 1 and out.attempts[0].held, out
