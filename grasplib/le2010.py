@@ -8,6 +8,9 @@
 * ``le2010-accuracy``: the same candidates and features, ranked by a linear SVM trained for classification accuracy
   (scikit-learn's ``LinearSVC``, squared hinge): Good and Very Good (grades 1, 2) against Bad (0), the paper's
   "optimize classification accuracy" column. It ranks by its decision function.
+* ``le2010-ndcg-three-finger``, ``le2010-accuracy-three-finger``: the same for contact triples ``(a, b, lone)``
+  (:func:`grasplib.le2010_candidates.triples`) and the three-finger hand of :mod:`grasplib.sim.three_finger`
+  (``hand = "three-finger"``; a robot trial executes them with that hand on the Panda).
 
 Both standardise the features on the training rows (mean and standard deviation; a constant column gets weight 0)
 and learn on the same queries. ``C`` is each learner's (the structural SVM's weights the *mean* hinge over queries,
@@ -26,9 +29,10 @@ Training grades, per frame, from the first source it has:
    rectangles: the best grade (a positive of an ungraded dataset is 1, Good) of the positives its executed
    rectangle matches by the Cornell metric, 0 when it matches none.
 
-``Detections`` carry each candidate's rectangle as the gripper executes it (:func:`executed_params`: opened by the
-dataset's margin beyond the contacts) and its ``contacts`` ``(N, 2, 2)``; ``meta["grade_sources"]`` of the
-summary counts the frames of each source.
+``Detections`` carry each candidate's rectangle — a pair's as the gripper executes it
+(:func:`~grasplib.le2010_candidates.executed_params`: opened by the dataset's margin beyond the contacts), a
+triple's from the lone contact to the pair's midpoint — and its ``contacts`` ``(N, F, 2)``;
+``summary["grade_sources"]`` counts the training frames of each source.
 """
 
 from __future__ import annotations
@@ -257,3 +261,17 @@ class Le2010Accuracy(Le2010):
         coef, intercept, info = learn_accuracy(queries, self.C, self.seed)
         self.summary["learner"] = info
         return coef, intercept
+
+
+@register("le2010-ndcg-three-finger")
+class Le2010NDCGThreeFinger(Le2010NDCG):
+    """Contact triples for the three-finger hand, ranked by the NDCG@10 structural SVM."""
+
+    hand = "three-finger"
+
+
+@register("le2010-accuracy-three-finger")
+class Le2010AccuracyThreeFinger(Le2010Accuracy):
+    """Contact triples for the three-finger hand, ranked by a linear SVM trained for classification accuracy."""
+
+    hand = "three-finger"
