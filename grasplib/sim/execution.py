@@ -19,7 +19,7 @@ from ..detectors import Detections, create, get
 from . import ik as ikmod
 from . import three_finger_trial
 from .grasp_pose import candidate_pose, clear_pose, first_clear, flip, grasp_pose_world, openings
-from .motion import Blowup, TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
+from .motion import TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
 from .trial_config import RobotTrialConfig, Setup, TrialOutcome
 from .trial_scene import Scene
 
@@ -46,7 +46,7 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
     if 0 <= v < h and 0 <= u < w and frame.object_ids[v, u] > 0:
         out["target"] = scene.bodies[frame.object_ids[v, u] - 1]
     run = TrialRun(scene.world, scene.robot, kin, config, list(scene.bodies), observer)
-    try:
+    with run.recorded(out):
         try:
             T_grasp, width = grasp_pose_world(frame, params, scene.camera, config, pose)
         except DepthMissingError as e:
@@ -105,13 +105,7 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
 
         lift_and_hold(run, T_grasp, out, nothing_rose)
         return out
-    except Blowup as e:
-        out.update(failure="physics_blowup", detail=str(e))
-        return out
-    finally:
-        out["sim_time"] = run.steps * scene.world.dt
-        if observer is not None:
-            observer("end", run.steps * scene.world.dt)
+    return out
 
 
 def detector_hand(method: str, detector=None) -> str:

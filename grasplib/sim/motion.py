@@ -9,6 +9,7 @@ is stepped, and nothing sleeps.
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -37,6 +38,19 @@ class TrialRun:
     steps: int = 0
     stage: str = "setup"
     after_step: Callable[[], None] | None = None  # e.g. the three-finger hand's grip, after every physics step
+
+    @contextlib.contextmanager
+    def recorded(self, out: dict):
+        """Around a trial's robot part: a :class:`Blowup` becomes the ``physics_blowup`` outcome in ``out``, and
+        however the part ends ``out["sim_time"]`` gets the simulated time and the observer hears ``"end"``."""
+        try:
+            yield
+        except Blowup as e:
+            out.update(failure="physics_blowup", detail=str(e))
+        finally:
+            out["sim_time"] = self.steps * self.world.dt
+            if self.observer is not None:
+                self.observer("end", self.steps * self.world.dt)
 
     @property
     def client(self):

@@ -34,7 +34,7 @@ from ..le2010_candidates import DEFAULT as CANDIDATES
 from . import ik as ikmod
 from . import three_finger_plan as tp
 from .labelling import GripperTrialConfig
-from .motion import Blowup, TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
+from .motion import TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
 from .trial_config import RobotTrialConfig
 from .trial_scene import Scene
 
@@ -106,7 +106,7 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
     out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
                opening=0.0, ik_iterations=0, sim_time=0.0, approach=(), given_pose=False)
     run = TrialRun(scene.world, scene.robot, kin, config, list(scene.bodies), observer, after_step=fingers.grip)
-    try:
+    with run.recorded(out):
         pl = plan_triple(scene, candidate.contacts[0], config)
         out.update(target=pl.target, width=pl.width, opening=pl.opening)
         if pl.failure:
@@ -142,10 +142,4 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
 
         lift_and_hold(run, pl.T, out, nothing_rose)
         return out
-    except Blowup as e:
-        out.update(failure="physics_blowup", detail=str(e))
-        return out
-    finally:
-        out["sim_time"] = run.steps * scene.world.dt
-        if observer is not None:
-            observer("end", run.steps * scene.world.dt)
+    return out
