@@ -58,17 +58,25 @@ def test_the_urdf_loads_with_its_joints_limits_and_valid_inertias():
     world.close()
 
 
-def test_closing_on_a_5cm_cylinder_touches_it_with_three_fingertips_and_lifts_it():
+def grasp_cylinder(watch, config: tf.HandTrialConfig | None = None):
+    """The 5 cm test cylinder grasped from the triple at ±30°; ``watch(hand, body)`` is taken once, as the lift
+    starts. Returns ``(world, body, hand, grasp, (ok, why), watched)``."""
     world, body = cylinder_scene(0.05)
     g = tp.contacts_to_pose(triple(0.05, 30.0))
     hand = tf.Hand(world.client)
-    tips_after_close = []
+    watched = []
 
     def observer(stage, t):
-        if stage == "lift" and not tips_after_close:
-            tips_after_close.append(hand.touching(body, tips_only=True))
+        if stage == "lift" and not watched:
+            watched.append(watch(hand, body))
 
-    ok, why = tf.execute_grasp(world, body, g.pose, g.spread, hand=hand, observer=observer)
+    result = tf.execute_grasp(world, body, g.pose, g.spread, config or tf.HandTrialConfig(), hand=hand,
+                              observer=observer)
+    return world, body, hand, g, result, watched
+
+
+def test_closing_on_a_5cm_cylinder_touches_it_with_three_fingertips_and_lifts_it():
+    world, body, hand, _, (ok, why), tips_after_close = grasp_cylinder(lambda h, b: h.touching(b, tips_only=True))
     assert tips_after_close == [(True, True, True)]
     assert (ok, why) == (True, "ok")
     assert world.client.getBasePositionAndOrientation(body)[0][2] > 0.05 + 0.15  # lifted with the hand
@@ -77,17 +85,9 @@ def test_closing_on_a_5cm_cylinder_touches_it_with_three_fingertips_and_lifts_it
 
 
 def test_the_fingers_stop_where_they_meet_the_cylinder_and_hold_it_through_lift_and_shake():
-    world, body = cylinder_scene(0.05)
-    g = tp.contacts_to_pose(triple(0.05, 30.0))
-    hand = tf.Hand(world.client)
-    closed = []
-
-    def observer(stage, t):
-        if stage == "lift" and not closed:
-            closed.append(hand.flexion())
-
     config = tf.HandTrialConfig(shake_time=0.4, hold_time=0.2)
-    assert tf.execute_grasp(world, body, g.pose, g.spread, config, hand=hand, observer=observer) == (True, "ok")
+    world, body, hand, g, result, closed = grasp_cylinder(lambda h, b: h.flexion(), config)
+    assert result == (True, "ok")
     # each proximal joint stopped by contact, within the hold's squeeze of where its fingertip meets the cylinder,
     # far from its limit; no distal joint pushed out of its range
     assert np.all(np.abs(closed[0][:, 0] - g.flexion) < HAND.hold_squeeze + 0.05)
