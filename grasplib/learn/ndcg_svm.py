@@ -254,23 +254,20 @@ class NDCGStructSVM:
         prepared = [_prepare(X, g, k) for X, g in used]
         self.outer_, best = [], None
         for _ in range(1 if self.ties == "average" else int(self.max_outer)):
-            if best is not None:  # CCCP: the ground truth fixed at the current w
-                prepared = [(X, g, gain, latent_ground_truth(X, g, self.coef_, k)) for X, g, gain, _ in prepared]
             self._solve(prepared)
             w = self.coef_
             if self.ties == "latent":
-                prepared_w = [(X, g, gain, latent_ground_truth(X, g, w, k)) for X, g, gain, _ in prepared]
-                objective = 0.5 * w @ w + self.C * float(np.mean([_oracle(w, q, k)[1] for q in prepared_w]))
+                # CCCP: the ground truth fixed at this round's w gives both its objective and the next round's problem
+                prepared = [(X, g, gain, latent_ground_truth(X, g, w, k)) for X, g, gain, _ in prepared]
+                objective = 0.5 * w @ w + self.C * float(np.mean([_oracle(w, q, k)[1] for q in prepared]))
             else:
                 objective = self.primal_
             self.outer_.append({"objective": float(objective), "iterations": self.n_iter_,
                                 "converged": bool(self.converged_)})
-            if best is None or objective < best[0]:
-                previous = best[0] if best is not None else None
-                best = (objective, w, self._solve_state())
-                if previous is not None and previous - objective <= self.outer_tol * abs(previous):
-                    break
-            else:
+            if best is not None and objective >= best[0]:
+                break
+            previous, best = best, (objective, w, self._solve_state())
+            if previous is not None and previous[0] - objective <= self.outer_tol * abs(previous[0]):
                 break
         self._restore(best[2])
         self.coef_ = best[1]
