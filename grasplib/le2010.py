@@ -62,20 +62,11 @@ def physics_labels(frame: Frame, hand: str = "parallel", folder=None) -> tuple[n
     """``(contacts (N, F, 2), grades (N,))`` of the frame's scene from its ``le-labels`` file for ``hand``, or
     ``None`` when the frame is not a labelled scene (no ``meta["scene"]``, no file, or no labels for the hand).
     A corrupt file raises ``ValueError`` naming it."""
-    from pathlib import Path
-
     from .sim import le_labelling
 
     scene = frame.meta.get("scene")
-    path = Path(le_labelling.OUT if folder is None else folder) / f"{scene}.json.gz"
-    if not scene or not path.is_file():
-        return None
-    labels = le_labelling.decode(path)["hands"].get(hand, {}).get("labels")
-    if labels is None:  # the scene is labelled, but not for this hand
-        return None
-    fingers = 2 if hand == "parallel" else 3  # a scene without candidates has an empty list: no rows
-    return (np.array([c["contacts"] for c in labels], float).reshape(-1, fingers, 2),
-            np.array([c["grade"] for c in labels], np.int64))
+    labels = le_labelling.scene_labels(scene, hand, folder) if scene else None
+    return None if labels is None else (labels.contacts.astype(float), labels.grades)
 
 
 def rectangle_grades(frame: Frame, params: np.ndarray) -> np.ndarray:
@@ -116,7 +107,7 @@ class Le2010(Detector):
     # ------------------------------------------------------------ the pipeline
     @property
     def fingers(self) -> int:
-        return 2 if self.hand == "parallel" else 3
+        return le.FINGERS[self.hand]
 
     def candidates(self, frame: Frame) -> le.Candidates:
         """The frame's contact pairs or triples (:mod:`grasplib.le2010_candidates`, default configuration)."""
@@ -155,11 +146,8 @@ class Le2010(Detector):
             contacts, grades = labels
             source = "physics"
         else:
-            from .sim.le_labelling import stratified
-
             cands = self.candidates(frame)
-            centres = cands.params[:, :2] if self.hand == "parallel" else cands.contacts.mean(axis=1)
-            chosen = stratified(centres, self.label_pairs,
+            chosen = le.stratified(le.centres(cands), self.label_pairs,
                                 np.random.default_rng([self.seed, int(frame.meta.get("image_id") or 0)]))
             contacts = cands.contacts[chosen]
             grades = rectangle_grades(frame, self.rectangles(frame, cands)[chosen])

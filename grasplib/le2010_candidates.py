@@ -71,6 +71,7 @@ class CandidateConfig:
 
 
 DEFAULT = CandidateConfig()
+FINGERS = {"parallel": 2, "three-finger": 3}  # the contacts of a candidate for each hand
 
 
 @dataclass
@@ -277,3 +278,22 @@ def executed_params(cands: Candidates, fx: float, margin_m: float | None = None)
     params[:, 3] += 2 * margin * fx / z
     return params
 
+
+def centres(cands: Candidates) -> np.ndarray:
+    """Each candidate's centre ``(N, 2)`` pixels: a pair's rectangle centre (its midpoint), a triple's centroid."""
+    if cands.contacts.shape[1] == 2:
+        return cands.params[:, :2]
+    return cands.contacts.mean(axis=1) if len(cands) else np.zeros((0, 2))
+
+
+def stratified(centres: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices (sorted) of ``n`` of the points ``centres`` ``(N, 2)``: ordered along their principal axis, cut
+    into ``n`` equal-count strata, one drawn per stratum; all of them when ``N <= n``."""
+    m = len(centres)
+    if m <= n:
+        return np.arange(m)
+    c = np.asarray(centres, float) - np.mean(centres, axis=0)
+    _, vecs = np.linalg.eigh(c.T @ c)
+    axis = vecs[:, -1] * np.sign(vecs[np.argmax(np.abs(vecs[:, -1])), -1])  # a fixed sign: fixed strata order
+    order = np.argsort(c @ axis, kind="stable")
+    return np.sort([s[rng.integers(len(s))] for s in np.array_split(order, n)])

@@ -49,6 +49,7 @@ from .. import le2010_candidates as le
 from .. import paths
 from ..features import le as le_features
 from ..files import atomic_write, remove_unfinished
+from ..le2010_candidates import stratified
 from . import dataset as ds
 from . import local_jobs
 
@@ -95,20 +96,6 @@ class SceneLabels:
     hands: dict
 
 
-# ------------------------------------------------------------------------------------------------------ subsets
-def stratified(centres: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices (sorted) of ``n`` of the points ``centres`` ``(N, 2)``: ordered along their principal axis, cut
-    into ``n`` equal-count strata, one drawn per stratum; all of them when ``N <= n``."""
-    m = len(centres)
-    if m <= n:
-        return np.arange(m)
-    c = np.asarray(centres, float) - np.mean(centres, axis=0)
-    _, vecs = np.linalg.eigh(c.T @ c)
-    axis = vecs[:, -1] * np.sign(vecs[np.argmax(np.abs(vecs[:, -1])), -1])  # a fixed sign: fixed strata order
-    order = np.argsort(c @ axis, kind="stable")
-    return np.sort([s[rng.integers(len(s))] for s in np.array_split(order, n)])
-
-
 def _scene_seed(plan: LabelPlan, record: dict) -> int:
     return int(np.random.SeedSequence([plan.seed, record["scene"]["noise_seed"]]).generate_state(1)[0])
 
@@ -144,26 +131,15 @@ def _reason(outcomes: list[int], reasons: list[str]) -> str:
     return Counter(failed).most_common(1)[0][0] if failed else "ok"
 
 
-def executed_rectangle(cands, i: int, fx: float) -> np.ndarray:
-    """Pair ``i``'s rectangle as the gripper executes it: opened by the dataset's antipodal margin
-    (:class:`grasplib.candidates.CandidateConfig`) beyond each contact, in pixels at the contacts' depth, so that
-    the plates close onto the contacts rather than land on them, as the dataset's antipodal rectangles do."""
-    from ..candidates import CandidateConfig
-
-    params = np.array(cands.params[i], float)
-    z = float(np.nanmean(cands.points[i][:, 2]))
-    params[3] += 2 * CandidateConfig().margin * fx / z
-    return params
-
-
 def label_pairs(frame, world, bodies, cands, chosen, seed: int, trial) -> tuple[list[dict], int]:
     """Grade the chosen pairs through their rectangles with the dataset's labeller; returns entries and trials."""
     from . import labelling as lab
 
     labeller = lab.Labeller(world, bodies, frame.meta["camera"], frame.meta["ideal_depth"], trial)
+    executed = le.executed_params(cands, frame.K.fx)
     out = []
     for i in chosen:
-        c = labeller.label({"rect": executed_rectangle(cands, i, frame.K.fx).tolist()}, seed, int(i))
+        c = labeller.label({"rect": executed[i].tolist()}, seed, int(i))
         c = labeller.confirm(c, seed, int(i))
         names = [lab.REASONS[r] for r in c["reasons"]]
         reason = "no_depth" if not c["outcomes"] else _reason(c["outcomes"], names)
@@ -253,11 +229,9 @@ def label_scene(record: dict, plan: LabelPlan = LabelPlan(), hands=HANDS) -> dic
         for hand in hands:
             if hand == "parallel":
                 cands, n = le.pairs(frame, contacts=contacts), plan.pairs
-                centres = cands.params[:, :2]
             else:
                 cands, n = le.triples(frame, contacts=contacts), plan.triples
-                centres = cands.contacts.mean(axis=1) if len(cands) else np.zeros((0, 2))
-            chosen = stratified(centres, n, np.random.default_rng([seed, HANDS.index(hand)]))
+            chosen = stratified(le.centres(cands), n, np.random.default_rng([seed, HANDS.index(hand)]))
             if hand == "parallel":
                 labels, trials = label_pairs(frame, world, bodies, cands, chosen, seed, trial)
             else:
@@ -340,17 +314,30 @@ def load_labels(kind: str | None = "single", out: Path | None = None) -> list[Sc
         d = decode(f)
         if kind is not None and d["kind"] != kind:
             continue
-        hands = {}
-        for hand, h in d["hands"].items():
-            fingers = 2 if hand == "parallel" else 3
-            labels = h["labels"]
-            hands[hand] = HandLabels(
-                contacts=np.array([c["contacts"] for c in labels], np.int64).reshape(-1, fingers, 2),
-                grades=np.array([c["grade"] for c in labels], np.int64),
-                successes=np.array([c["successes"] for c in labels], np.int64),
-                tries=np.array([c["tries"] for c in labels], np.int64), reasons=[c["reason"] for c in labels])
+        hands = {hand: hand_labels(hand, h) for hand, h in d["hands"].items()}
         result.append(SceneLabels(d["name"], d["kind"], int(d["index"]), d["split"], hands))
     return result
+
+
+def hand_labels(hand: str, entry: dict) -> HandLabels:
+    """One hand's part of a labels file (``entry``: its ``labels`` list) as arrays; a scene without candidates
+    gives empty ones."""
+    labels = entry["labels"]
+    return HandLabels(
+        contacts=np.array([c["contacts"] for c in labels], np.int64).reshape(-1, le.FINGERS[hand], 2),
+        grades=np.array([c["grade"] for c in labels], np.int64),
+        successes=np.array([c["successes"] for c in labels], np.int64),
+        tries=np.array([c["tries"] for c in labels], np.int64), reasons=[c["reason"] for c in labels])
+
+
+def scene_labels(scene: str, hand: str, out: Path | None = None) -> HandLabels | None:
+    """``hand``'s labels of ``scene`` under ``out`` (default :data:`OUT`), or ``None`` when the scene has no file
+    or no labels for that hand. Raises ``ValueError`` naming a corrupt file."""
+    path = Path(OUT if out is None else out) / f"{scene}.json.gz"
+    if not path.is_file():
+        return None
+    entry = decode(path)["hands"].get(hand)
+    return None if entry is None else hand_labels(hand, entry)
 
 
 # ------------------------------------------------------------------------------------------------------------ CLI
