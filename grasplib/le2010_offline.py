@@ -121,16 +121,12 @@ def fit(learner: str, train: list[Query], C: float, seed: int = 0) -> tuple[np.n
     """``(mean, scale, coef, intercept, threshold)`` of ``learner`` on ``train``."""
     mu, sd = le2010.standardiser(np.concatenate([q.X for q in train]))
     qs = [((q.X - mu) / sd, q.g) for q in train]
-    if learner.startswith("ndcg"):
-        coef, b, _ = le2010.learn_ndcg(qs, C, "average" if learner == "ndcg-average" else "latent")
-    else:
+    if not learner.startswith("ndcg"):
         coef, b, _ = le2010.learn_accuracy(qs, C, seed)
-    if learner.startswith("ndcg"):
-        s = np.concatenate([X @ coef for X, _ in qs])
-        threshold = best_threshold(s, np.concatenate([g >= 1 for _, g in qs]))
-    else:
-        threshold = 0.0
-    return mu, sd, coef, b, threshold
+        return mu, sd, coef, b, 0.0  # the SVM classifies by its decision function's sign
+    coef, b, _ = le2010.learn_ndcg(qs, C, "average" if learner == "ndcg-average" else "latent")
+    s = np.concatenate([X @ coef for X, _ in qs])
+    return mu, sd, coef, b, best_threshold(s, np.concatenate([g >= 1 for _, g in qs]))
 
 
 def predict(model, test: list[Query]) -> list[np.ndarray]:
@@ -163,16 +159,15 @@ def choose_C(learner: str, train: list[Query], grid=C_GRID, k: int = 3) -> tuple
     return best, cv
 
 
-def jiang_scores(model_path: Path, frames: list, test: list[Query]) -> list[np.ndarray]:
-    from .detect import load_detector
-
-    det = load_detector(model_path)
+def jiang_scores(det, frames: list, queries: list[Query]) -> list[np.ndarray]:
+    """Jiang's score of each query's executed rectangles (``det``: a loaded Jiang model); a rectangle it cannot
+    score (off its grid) ranks below the query's others."""
     by = {f.meta["scene"]: f for f in frames}
     out = []
-    for q in test:
+    for q in queries:
         s = det.score_rectangles(by[q.scene], q.params)
-        out.append(np.where(np.isfinite(s), s, np.nanmin(np.where(np.isfinite(s), s, np.nan)) - 1.0)
-                   if np.isfinite(s).any() else np.zeros(len(s)))
+        ok = np.isfinite(s)
+        out.append(np.where(ok, s, s[ok].min() - 1.0) if ok.any() else np.zeros(len(s)))
     return out
 
 
@@ -211,9 +206,11 @@ def study(hand: str = "parallel", repeats: int = 5, jiang_model: Path | None = N
     diff = np.array(out["learners"]["ndcg"]["per_scene_ndcg"]) - np.array(out["learners"]["accuracy"]["per_scene_ndcg"])
     out["ndcg_minus_accuracy"] = {"mean": round(float(diff.mean()), 4), "bootstrap95": bootstrap_mean(diff)}
     if hand == "parallel":
+        from .detect import load_detector
+
         model = jiang_model or paths.DATA / "models" / "jiang2011-two-step-rgbd-sim.npz"
-        js = jiang_scores(model, frames, test)
-        train_s = jiang_scores(model, frames, train)
+        det = load_detector(model)
+        js, train_s = jiang_scores(det, frames, test), jiang_scores(det, frames, train)
         thr = best_threshold(np.concatenate(train_s), np.concatenate([q.g >= 1 for q in train]))
         out["learners"]["jiang2011"] = {"model": paths.relative(model), **measure(test, js, thr)}
     out["seconds"] = round(time.perf_counter() - t0, 1)
