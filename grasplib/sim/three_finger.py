@@ -255,6 +255,13 @@ class HandPose:
     def moved(self, offset) -> HandPose:
         return HandPose(self.position + np.asarray(offset, float), self.rotation)
 
+    @property
+    def matrix(self) -> np.ndarray:
+        """The pose as a ``4×4`` homogeneous transform (hand frame → world)."""
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = self.rotation, self.position
+        return T
+
     def to_hand(self, points) -> np.ndarray:
         """World points ``(N, 3)`` in the hand frame (``R.T @ (p - t)``), as :mod:`grasplib.clearance` takes."""
         return (np.asarray(points, float) - self.position) @ self.rotation

@@ -43,48 +43,48 @@ TABLE_CLEARANCE = GripperTrialConfig().table_clearance  # the labeller's: the ha
 
 @dataclass(frozen=True)
 class TriplePlan:
-    """A triple's hand placement in a scene: ``grasp`` (its pose moved clear) and ``T`` its TCP pose ``4×4``
-    (``None`` when it failed), ``target`` the body the contacts are on (-1 none), ``width`` m the contacts'
-    widest span, ``opening`` m the open hand's fingertip gap, ``failure`` / ``detail`` why not."""
+    """A triple's hand placement in a scene: ``grasp`` (its pose moved clear; ``None`` when it failed),
+    ``target`` the body the contacts are on (-1 none), ``width`` m the contacts' widest span, ``opening`` m the open
+    hand's fingertip gap, ``failure`` / ``detail`` why not."""
 
     grasp: tp.ContactGrasp | None
-    T: np.ndarray | None
     target: int
     width: float
     opening: float
     failure: str = ""
     detail: str = ""
 
+    @property
+    def T(self) -> np.ndarray | None:
+        """The TCP pose ``4×4`` the IK goes for (the hand frame is the TCP)."""
+        return None if self.grasp is None else self.grasp.pose.matrix
+
 
 def plan_triple(scene: Scene, contacts: np.ndarray, config: RobotTrialConfig) -> TriplePlan:
     """The hand placement for pixel contacts ``(3, 2)`` on the scene's current frame (module docstring)."""
-    frame, window = scene.frame, CANDIDATES.contact_window_px
+    frame, window, hand = scene.frame, CANDIDATES.contact_window_px, scene.robot.fingers.hand
     xy = np.asarray(contacts, float).reshape(3, 2)
     obj = tp.triple_object(frame.object_ids, xy, window)
     target = scene.bodies[obj - 1] if obj else -1
     P_cam = le_features.contact_points(le_features.nearest_depth_map(frame.depth, window), frame.K, xy)
     if not np.all(np.isfinite(P_cam)):
-        return TriplePlan(None, None, target, 0.0, 0.0, "no_depth", "a contact of the triple has no depth reading")
+        return TriplePlan(None, target, 0.0, 0.0, "no_depth", "a contact of the triple has no depth reading")
     P = scene.camera.to_world(P_cam)
     width = float(max(np.linalg.norm(P[i] - P[j]) for i, j in ((0, 1), (1, 2), (0, 2))))
     hint = scene.camera.rotation_to_world(np.eye(3))[:, 2]  # the camera looks along its +z
     try:
-        g = tp.hand_grasp(P, hint, config.grasp_depth, TABLE_CLEARANCE, scene.world.config.table_top,
-                          hand=scene.robot.fingers.hand)
+        g = tp.hand_grasp(P, hint, config.grasp_depth, TABLE_CLEARANCE, scene.world.config.table_top, hand=hand)
     except ValueError as e:
-        return TriplePlan(None, None, target, width, 0.0, "no_clearance", f"the hand cannot take the triple: {e}")
-    hand = scene.robot.fingers.hand
+        return TriplePlan(None, target, width, 0.0, "no_clearance", f"the hand cannot take the triple: {e}")
     opening = tp.hand_profile(hand, g.spread).opening
     if config.clearance:
         pts, on_table, _ = scene.clearance_points(config)
         cl, why = tp.plan_clearance(g.pose.to_hand(pts), hand, g.spread, config.clearance_margin, config.engagement,
                                     table=on_table)
         if cl is None:
-            return TriplePlan(None, None, target, width, opening, "no_clearance", why)
+            return TriplePlan(None, target, width, opening, "no_clearance", why)
         g = replace(g, pose=g.pose.moved(g.pose.approach * cl.shift))
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = g.pose.rotation, g.pose.position
-    return TriplePlan(g, T, target, width, opening)
+    return TriplePlan(g, target, width, opening)
 
 
 def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig) -> int:
@@ -112,21 +112,22 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
         if pl.failure:
             out.update(failure=pl.failure, detail=pl.detail)
             return out
-        r = ikmod.solve(kin, pl.T, scene.robot.joint_positions(), config.ik_method)
+        T = pl.T
+        r = ikmod.solve(kin, T, scene.robot.joint_positions(), config.ik_method)
         out["ik_iterations"] += r.iterations
         if not r.success:
             kind = "unreachable" if r.failure_kind == "unreachable" else "ik_failure"
             out.update(failure=kind, detail=f"grasp pose: {r.reason}")
             return out
-        out["approach"] = tuple(float(v) for v in pl.T[:3, 2])
+        out["approach"] = tuple(float(v) for v in T[:3, 2])
         n_app = max(1, int(round(config.pregrasp / config.approach_step)))
-        qs_rev, fail, detail, its = solve_path(run, approach_poses(pl.T, config, n_app)[::-1], r.q)
+        qs_rev, fail, detail, its = solve_path(run, approach_poses(T, config, n_app)[::-1], r.q)
         out["ik_iterations"] += its
         if fail:
             out.update(failure=fail, detail=f"approach path: {detail}")
             return out
         fingers.set_spread(pl.grasp.spread)  # turned while the arm moves to the pregrasp
-        reached, fail, detail = reach_grasp(run, qs_rev[::-1], pl.T)
+        reached, fail, detail = reach_grasp(run, qs_rev[::-1], T)
         if not reached:
             out.update(failure=fail, detail=detail)
             return out
@@ -140,6 +141,6 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
             return ("slipped", f"nothing rose with the hand, which closed on body {touched[0]}") if touched else \
                 ("missed", "nothing rose with the hand: its fingers closed on nothing")
 
-        lift_and_hold(run, pl.T, out, nothing_rose)
+        lift_and_hold(run, T, out, nothing_rose)
         return out
     return out
