@@ -55,7 +55,7 @@ from . import local_jobs
 
 OUT = paths.DATA / "le2010" / "labels"
 FORMAT = 1
-HANDS = ("parallel", "three-finger")
+HANDS = tuple(le.FINGERS)  # "parallel", "three-finger": the order seeds their subsets
 _TRIPLE_STREAM = 1 << 30  # triples' perturbation streams start here, apart from the pairs'
 
 
