@@ -56,6 +56,20 @@ def test_the_same_plan_gives_the_same_labels_and_a_hand_is_added_to_a_file(recor
     assert data["hands"]["three-finger"] == a["hands"]["three-finger"]
 
 
+def test_labels_of_a_changed_hand_are_made_again_and_the_other_hand_kept(record, out):
+    lel.run_labels([record], TINY)
+    path = out / f"{SCENE}.json.gz"
+    data = lel.decode(path)
+    assert data["hands"]["three-finger"]["hand"]["friction_anchor"] is True
+    assert "hand" not in data["hands"]["parallel"]  # its settings are the record's trial settings
+    stale = {**data, "hands": {**data["hands"], "three-finger": {**data["hands"]["three-finger"], "labels": [],
+                                                                  "hand": {"friction_anchor": False}}}}
+    path.write_bytes(ds.encode(stale))
+    again = lel.run_labels([record], TINY)
+    assert again["written"] == 1
+    assert lel.decode(path) == data
+
+
 def test_a_corrupt_file_is_named_and_another_plan_is_refused(record, out):
     out.mkdir(parents=True)
     bad = out / f"{SCENE}.json.gz"

@@ -29,7 +29,8 @@ rectangles (:mod:`grasplib.sim.labelling`), with the hand it is for, on the data
    Candidates the hand cannot take (no depth at a contact, no object under the contacts, ``contacts_to_pose``
    refuses them) are graded 0 with their reason and no tries.
 
-One gzipped JSON file per scene, ``data/le2010/labels/<scene>.json.gz``, written atomically: a scene whose file
+One gzipped JSON file per scene, ``data/le2010/labels/<scene>.json.gz``, written atomically (the three-finger
+hand's labels with the hand's spec, :func:`~grasplib.sim.scene_label_files.hand_spec`): a scene whose file
 holds every asked hand is skipped (an interrupted run resumes), one that lacks a hand gets it added (the files and
 their run: :mod:`grasplib.sim.scene_label_files`, shared with Saxena 2008's labels). Everything is deterministic
 for a plan: candidate ``i`` of a hand has its own generator, independent of order and worker.
@@ -47,7 +48,7 @@ from .. import le2010_candidates as le
 from .. import paths
 from ..features import le as le_features
 from ..le2010_candidates import stratified
-from .scene_label_files import SceneLabelFiles
+from .scene_label_files import SceneLabelFiles, hand_spec
 
 OUT = paths.DATA / "le2010" / "labels"
 FORMAT = 1
@@ -208,6 +209,8 @@ def label_scene(record: dict, plan: LabelPlan = LabelPlan(), hands=HANDS) -> dic
                 labels, trials = label_triples(frame, world, bodies, cands, chosen, seed, trial)
             out["hands"][hand] = {"valid": int(cands.meta["valid"]), "generated": len(cands), "trials": trials,
                                   "labels": labels}
+            if hand_spec(hand) is not None:
+                out["hands"][hand]["hand"] = hand_spec(hand)
     finally:
         world.close()
     return out

@@ -37,8 +37,9 @@ graded the way the simulated dataset grades its rectangles (:mod:`grasplib.sim.l
 One gzipped JSON file per scene, ``data/saxena2008/labels/<scene>.json.gz`` (:data:`FORMAT`), written atomically:
 the record's ``name``, ``kind``, ``index`` and ``split``, the ``plan``, ``trial``, ``hand_trial`` and ``sampling``
 settings, ``down`` (camera frame) and ``table_offset`` (m, the table plane ``down · p = table_offset``), and per
-hand its ``trials``, ``draws`` (configurations drawn, feasible or not), ``short_points`` (seed points with fewer
-than ``per_point`` feasible configurations) and ``labels``, one per feasible configuration: its seed
+hand its ``trials``, ``hand`` (the three-finger hand's spec, :func:`~grasplib.sim.scene_label_files.hand_spec`),
+``draws`` (configurations drawn, feasible or not), ``short_points`` (seed points with fewer than ``per_point``
+feasible configurations) and ``labels``, one per feasible configuration: its seed
 ``pixel`` ``(x, y)``, ``centre``, ``approach``, ``closing`` (camera frame), ``opening``, ``spread``, ``grade``,
 ``successes``, ``tries`` and ``reason``. A scene whose file holds every asked hand is skipped (an interrupted run
 resumes), one that lacks a hand gets it added (the files and their run: :mod:`grasplib.sim.scene_label_files`,
@@ -61,7 +62,7 @@ from ..features import saxena
 from ..le2010_candidates import stratified
 from ..saxena2008_sampling import SamplingConfig, pose_table_plane, sample_configurations
 from .le_labelling import hand_trial_config, trial_config
-from .scene_label_files import SceneLabelFiles
+from .scene_label_files import SceneLabelFiles, hand_spec
 
 OUT = paths.DATA / "saxena2008" / "labels"
 FORMAT = 2  # 2: feasible configurations only (the table plane given to the sampler), draws and short points
@@ -278,6 +279,8 @@ def label_scene(record: dict, plan: LabelPlan = LabelPlan(), hands=HANDS) -> dic
                                "opening": float(configs.opening[k]), "spread": float(configs.spread[k]), **e})
             out["hands"][hand] = {"trials": trials, "draws": int(sampled.draws.sum()),
                                   "short_points": sampled.short, "labels": labels}
+            if hand_spec(hand) is not None:
+                out["hands"][hand]["hand"] = hand_spec(hand)
     finally:
         world.close()
     return out

@@ -11,8 +11,9 @@ file format, name and command) and this module does the rest for both:
   one that is unreadable or not of the labeller's format.
 * :meth:`SceneLabelFiles.run_labels` is resumable: it first removes a killed run's unfinished writes; a scene whose
   file holds every asked hand is skipped, one that lacks a hand gets it labelled and merged into the file's other
-  hands, and a file labelled with another plan stops the run. Scenes run on ``jobs`` local processes
-  (:mod:`grasplib.sim.local_jobs`) behind a tqdm bar; it returns the counts.
+  hands, and a file labelled with another plan stops the run. A hand's labels record the hand they were made with
+  (:func:`hand_spec`); labels of a hand since changed count as missing and are made again. Scenes run on
+  ``jobs`` local processes (:mod:`grasplib.sim.local_jobs`) behind a tqdm bar; it returns the counts.
 * :meth:`SceneLabelFiles.add_arguments` and :meth:`SceneLabelFiles.run` are the command's flags and its ``run``.
 """
 
@@ -30,6 +31,17 @@ from .. import paths
 from ..files import atomic_write, remove_unfinished
 from . import dataset as ds
 from . import local_jobs
+
+
+def hand_spec(hand: str) -> dict | None:
+    """What ``hand``'s labels record of the hand itself, as JSON would read it back: the three-finger hand's
+    geometry, limits and dynamics (:class:`grasplib.sim.three_finger.ThreeFingerHand`). ``None`` for the parallel
+    gripper, whose settings are the dataset record's trial settings, in every file already."""
+    if hand != "three-finger":
+        return None
+    from .three_finger import ThreeFingerHand
+
+    return json.loads(json.dumps(asdict(ThreeFingerHand())))
 
 
 def _task(label_scene: Callable, record: dict, plan, hands: tuple[str, ...], previous: dict | None
@@ -104,7 +116,8 @@ class SceneLabelFiles:
                 if previous.get("plan") != asdict(plan):
                     raise UserError(f"{paths.relative(f)} was labelled with {previous.get('plan')}, this run asks "
                                     f"for {asdict(plan)}: use another output folder or the same parameters")
-            missing = tuple(h for h in hands if previous is None or h not in previous["hands"])
+            missing = tuple(h for h in hands if previous is None or h not in previous["hands"]
+                            or previous["hands"][h].get("hand") != hand_spec(h))
             if missing:
                 todo.append((rec, missing, previous))
         bar = tqdm(total=len(records), initial=len(records) - len(todo), disable=not progress, unit="scene",

@@ -79,7 +79,9 @@ class ThreeFingerHand:
       ``close_speed`` (proximal, rad/s) closes the open hand in about a second like Barrett's.
     * masses: about the BH8-282's 1.2 kg in all, the links not much lighter than the objects they hold (links
       of a few grams let the solver push a blocked distal joint far past its limits); ``friction`` the links'
-      lateral friction coefficient, the parallel gripper's rubber-like plates' (1.2).
+      lateral friction coefficient, the parallel gripper's rubber-like plates' (1.2). ``friction_anchor``: the
+      links have friction anchors, as the Panda's finger pads (:mod:`grasplib.sim.robot`); without them
+      PyBullet's contacts creep and a held object slides out of the fingers over a long hold.
     """
 
     palm_radius: float = 0.07
@@ -106,6 +108,7 @@ class ThreeFingerHand:
     close_speed: float = 2.0
     spread_speed: float = 1.5
     friction: float = 1.2
+    friction_anchor: bool = True
     hold_squeeze: float = 0.3
     stall_speed: float = 0.2
     stall_steps: int = 12
@@ -282,7 +285,8 @@ class Fingers:
         self.proximal = tuple(names[f"{k}_proximal"] for k in FINGERS)
         self.distal = tuple(names[f"{k}_distal"] for k in FINGERS)
         for link in (palm, *sorted(self.joints.values())):
-            client.changeDynamics(body, link, lateralFriction=hand.friction, spinningFriction=0.002)
+            client.changeDynamics(body, link, lateralFriction=hand.friction, spinningFriction=0.002,
+                                  frictionAnchor=int(hand.friction_anchor))
         self.spread = 0.0
 
     def reset_open(self, spread: float | None = None) -> None:
