@@ -33,6 +33,9 @@ The cloud term's training configurations, per frame, from the first source it ha
 
 ``saxena2008-image-only`` is the paper's image-only baseline: the same image term, one configuration per point
 with the approach straight down into the table and a drawn roll and opening, ranked by the image term alone.
+``saxena2008-cloud-only`` is the other half of the ablation: the seed points drawn uniformly among the frame's
+above-table grid pixels (:func:`~grasplib.saxena2008_image.uniform_points`, the same count and separation), the
+configurations ranked by the cloud term alone.
 """
 
 from __future__ import annotations
@@ -51,7 +54,7 @@ from .detectors import Detections, Detector, register
 from .features import saxena as cloud
 from .features.le import depth_z
 from .frame import Frame
-from .saxena2008_image import GraspPointClassifier, ImageConfig
+from .saxena2008_image import GraspPointClassifier, ImageConfig, uniform_points
 
 GRADE_SOURCES = ("physics", "rectangles")
 RECTANGLE_TILT = np.radians(30.0)  # a rectangle label's approach: within this of the optical axis
@@ -79,6 +82,7 @@ class Saxena2008(Detector):
     needs_depth = True
     hand: ClassVar[str] = "parallel"
     use_cloud: ClassVar[bool] = True
+    use_image: ClassVar[bool] = True
 
     def __init__(self, seed: int = 0, points: int = 10, samples: int = 50, separation_px: float = 20.0,
                  C: float = 1.0, image_C: float = 1.0, labels_folder: str | None = None):
@@ -126,7 +130,11 @@ class Saxena2008(Detector):
         self._require_fitted()
         plane = self.table(frame)
         allowed = self.above_table(frame, plane)  # a FrameError naming a frame without valid depth
-        top = self.image.top_points(frame, self.points, self.separation_px, allowed)
+        if self.use_image:
+            top = self.image.top_points(frame, self.points, self.separation_px, allowed)
+        else:
+            top = uniform_points(frame, self.points, self.separation_px, self.image.config.stride_px,
+                                 np.random.default_rng([self.seed, 2]), allowed)
         if len(top.points) == 0:
             det = Detections.empty()
             det.meta = {"points": 0, "configurations": 0}
@@ -172,8 +180,10 @@ class Saxena2008(Detector):
     def fit(self, frames: list[Frame]) -> Saxena2008:
         rng = np.random.default_rng(self.seed)
         usable = [f for f in frames if f.has_depth]
-        self.image.fit(usable, rng)
-        self.summary = {"image": dict(self.image.summary), "frames_without_depth": len(frames) - len(usable)}
+        self.summary = {"frames_without_depth": len(frames) - len(usable)}
+        if self.use_image:
+            self.image.fit(usable, rng)
+            self.summary["image"] = dict(self.image.summary)
         if self.use_cloud:
             Xs, ys, sources = [], [], dict.fromkeys(GRADE_SOURCES, 0)
             for f in usable:
@@ -194,7 +204,7 @@ class Saxena2008(Detector):
         return self
 
     def state(self) -> tuple[dict[str, np.ndarray], dict]:
-        arrays = {f"image_{k}": v for k, v in self.image.to_arrays().items()}
+        arrays = {f"image_{k}": v for k, v in self.image.to_arrays().items()} if self.use_image else {}
         arrays.update({f"cloud_{k}": v for k, v in self.model.items()})
         return arrays, {"seed": self.seed, "points": self.points, "samples": self.samples,
                         "separation_px": self.separation_px, "C": self.C, "image_C": self.image_C,
@@ -204,7 +214,9 @@ class Saxena2008(Detector):
     def from_state(cls, arrays: dict[str, np.ndarray], meta: dict) -> Saxena2008:
         det = cls(seed=meta.get("seed", 0), points=meta["points"], samples=meta["samples"],
                   separation_px=meta["separation_px"], C=meta["C"], image_C=meta["image_C"])
-        det.image = GraspPointClassifier.from_arrays({k[6:]: v for k, v in arrays.items() if k.startswith("image_")})
+        if cls.use_image:
+            det.image = GraspPointClassifier.from_arrays({k[6:]: v for k, v in arrays.items()
+                                                          if k.startswith("image_")})
         det.model = {k[6:]: np.asarray(v) for k, v in arrays.items() if k.startswith("cloud_")}
         det.summary = meta.get("summary", {})
         det.fitted = True
@@ -233,3 +245,10 @@ class Saxena2008ImageOnly(Saxena2008):
     """The image term alone, the approach straight down (the paper's image-only baseline)."""
 
     use_cloud = False
+
+
+@register("saxena2008-cloud-only")
+class Saxena2008CloudOnly(Saxena2008):
+    """The cloud term alone, about seed points drawn without the image term (the feature-group ablation)."""
+
+    use_image = False

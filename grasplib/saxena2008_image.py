@@ -36,7 +36,7 @@ constant column gets scale 1). The fitted model is plain arrays (:meth:`~GraspPo
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import NamedTuple
 
 import cv2
@@ -321,35 +321,9 @@ class GraspPointClassifier:
         is true), each at least ``min_separation_px`` from every better one (greedy non-maximum suppression), with
         their 3-D points (``frame.depth_as("z")``, ``frame.K``). Fewer when fewer pixels are left. Raises
         :class:`~grasplib.frame.FrameError` naming a frame without depth."""
-        if int(k) != k or k < 1 or not min_separation_px >= 0:
-            raise ValueError(f"top_points: k must be a positive integer and min_separation_px ≥ 0, got k={k!r}, "
-                             f"min_separation_px={min_separation_px!r}")
-        if frame.depth is None:
-            raise FrameError(f"frame {frame.name!r}: no depth (grasping points need their 3-D positions)")
+        _check_points(frame, k, min_separation_px)
         logit, rows, cols = self.decision_map(frame)
-        logit = logit.ravel()
-        rr, cc = (a.ravel() for a in np.meshgrid(rows, cols, indexing="ij"))
-        z = np.asarray(frame.depth_as("z"), np.float64)[rr, cc]
-        valid = np.isfinite(z) & (z > 0)
-        ok = valid.copy()
-        if allowed is not None:
-            allowed = np.asarray(allowed, bool)
-            if allowed.shape != frame.shape:
-                raise ValueError(f"top_points: allowed must have the frame's shape {frame.shape}, got {allowed.shape}")
-            ok &= allowed[rr, cc]
-        cand = np.flatnonzero(ok)
-        cand = cand[np.argsort(-logit[cand], kind="stable")]  # by log-odds: probabilities near 1 tie in float
-        xy = np.column_stack([cc[cand], rr[cand]]).astype(float)
-        keep, alive = [], np.ones(len(cand), bool)
-        while len(keep) < k and alive.any():
-            i = int(np.argmax(alive))  # the best candidate not suppressed
-            keep.append(i)
-            alive &= np.hypot(*(xy - xy[i]).T) >= min_separation_px
-            alive[i] = False
-        keep = np.array(keep, np.int64)
-        sel = cand[keep]
-        return GraspPoints(xy[keep], expit(logit[sel]), deproject(cc[sel], rr[sel], z[sel], frame.K),
-                           int((~valid).sum()))
+        return _separated_points(frame, logit.ravel(), rows, cols, k, min_separation_px, allowed)
 
     # ---------------------------------------------------------------- arrays
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -383,3 +357,52 @@ class GraspPointClassifier:
         clf.coef, clf.mean, clf.scale = (np.asarray(arrays[k], np.float64).copy() for k in ("coef", "mean", "scale"))
         clf.intercept = float(np.asarray(arrays["intercept"]).ravel()[0])
         return clf
+
+
+def uniform_points(frame: Frame, k: int, min_separation_px: float, stride_px: int, rng: np.random.Generator,
+                   allowed: np.ndarray | None = None) -> GraspPoints:
+    """``k`` grid pixels drawn uniformly among those with a valid depth (and ``allowed``), separated as
+    :meth:`GraspPointClassifier.top_points` separates its points: the seed points of a detector without the image
+    term. Their probability is 1 (the image term left out of the score)."""
+    _check_points(frame, k, min_separation_px)
+    rows, cols = grid(frame.shape, stride_px)
+    order = rng.permutation(len(rows) * len(cols))
+    rank = np.empty(len(order))
+    rank[order] = -np.arange(len(order), dtype=float)  # the draw's order as a score, first best
+    points = _separated_points(frame, rank, rows, cols, k, min_separation_px, allowed)
+    return replace(points, probability=np.ones(len(points.pixels)))
+
+
+def _check_points(frame: Frame, k: int, min_separation_px: float) -> None:
+    if int(k) != k or k < 1 or not min_separation_px >= 0:
+        raise ValueError(f"top_points: k must be a positive integer and min_separation_px ≥ 0, got k={k!r}, "
+                         f"min_separation_px={min_separation_px!r}")
+    if frame.depth is None:
+        raise FrameError(f"frame {frame.name!r}: no depth (grasping points need their 3-D positions)")
+
+
+def _separated_points(frame: Frame, score: np.ndarray, rows: np.ndarray, cols: np.ndarray, k: int,
+                      min_separation_px: float, allowed: np.ndarray | None) -> GraspPoints:
+    """The best-``score`` grid pixels (``score`` the log-odds, raveled over ``rows × cols``) with a valid depth and
+    ``allowed``, after greedy suppression within ``min_separation_px``; probability ``expit(score)``."""
+    rr, cc = (a.ravel() for a in np.meshgrid(rows, cols, indexing="ij"))
+    z = np.asarray(frame.depth_as("z"), np.float64)[rr, cc]
+    valid = np.isfinite(z) & (z > 0)
+    ok = valid.copy()
+    if allowed is not None:
+        allowed = np.asarray(allowed, bool)
+        if allowed.shape != frame.shape:
+            raise ValueError(f"top_points: allowed must have the frame's shape {frame.shape}, got {allowed.shape}")
+        ok &= allowed[rr, cc]
+    cand = np.flatnonzero(ok)
+    cand = cand[np.argsort(-score[cand], kind="stable")]  # by log-odds: probabilities near 1 tie in float
+    xy = np.column_stack([cc[cand], rr[cand]]).astype(float)
+    keep, alive = [], np.ones(len(cand), bool)
+    while len(keep) < k and alive.any():
+        i = int(np.argmax(alive))  # the best candidate not suppressed
+        keep.append(i)
+        alive &= np.hypot(*(xy - xy[i]).T) >= min_separation_px
+        alive[i] = False
+    keep = np.array(keep, np.int64)
+    sel = cand[keep]
+    return GraspPoints(xy[keep], expit(score[sel]), deproject(cc[sel], rr[sel], z[sel], frame.K), int((~valid).sum()))

@@ -1,4 +1,5 @@
-"""Saxena 2008's detectors (grasplib.saxena2008): Eq. 2's score, the image-only baseline, the training labels."""
+"""Saxena 2008's detectors (grasplib.saxena2008): Eq. 2's score, the image-only and cloud-only ablations, the
+training labels."""
 
 from __future__ import annotations
 
@@ -76,6 +77,31 @@ def test_the_image_only_baseline_approaches_straight_down_one_configuration_a_po
     top = det.image.top_points(f, det.points, det.separation_px, det.above_table(f, det.table(f)))
     assert np.all(np.diff(d.scores) <= 0)
     assert set(np.round(np.exp(d.scores), 9)) <= set(np.round(top.probability, 9))
+
+
+def test_the_cloud_only_variant_scores_by_the_cloud_alone_about_uniform_above_table_points(frames, tmp_path):
+    det = S.Saxena2008CloudOnly(points=4, samples=10, labels_folder=str(tmp_path)).fit(frames[:3])
+    assert not det.image.fitted and "image" not in det.summary
+    f = frames[3]
+    d = det.detect(f)
+    plane = det.table(f)
+    allowed = det.above_table(f, plane)
+    top = S.uniform_points(f, det.points, det.separation_px, det.image.config.stride_px,
+                           np.random.default_rng([det.seed, 2]), allowed)
+    assert len(top.points) == det.points and np.all(top.probability == 1.0)
+    px = top.pixels.astype(int)
+    assert allowed[px[:, 1], px[:, 0]].all()
+    assert np.all(np.hypot(*(top.pixels[:, None] - top.pixels[None]).T)[~np.eye(len(px), dtype=bool)]
+                  >= det.separation_px)
+    s = det.configurations(f, top.points, det.samples, np.random.default_rng([det.seed, 1]), plane)
+    assert np.allclose(d.scores, np.sort(det.cloud_log_probability(f, s.configurations))[::-1], atol=1e-9)
+    again = models_round_trip(det)
+    assert np.allclose(again.detect(f).scores, d.scores)
+
+
+def models_round_trip(det):
+    arrays, meta = det.state()
+    return type(det).from_state(arrays, meta)
 
 
 def test_rectangle_labels_are_good_only_across_a_positive_and_from_the_camera(frames, fitted):
