@@ -288,6 +288,24 @@ def test_le2010_table3_scenes_take_each_kind_once_per_trial_with_its_own_seed():
     assert {k for k in kinds if k != "ball"} <= test_ids  # novel objects only
 
 
+def test_clutter_scenes_are_piles_of_distinct_novel_objects_that_stay_on_the_table():
+    from grasplib.sim import objects
+    from grasplib.sim import scene as dscene
+
+    specs = trial_sets.clutter_specs(6, 3, seed=0)
+    assert specs == trial_sets.clutter_specs(6, 3, seed=0)
+    assert [q.seed for q in specs] == [trial_sets.trial_seed(0, k) for k in range(3)]
+    test_ids = {o.id for o in objects.load_catalogue() if o.split == "test"}
+    for q in specs:
+        assert len(set(q.object_ids)) == 6 and set(q.object_ids) <= test_ids
+    catalogue = objects.load_catalogue()
+    pile = dscene.sample_scene("pile", "clutter", specs[0].seed, list(specs[0].object_ids), catalogue)
+    xy = np.array([o["pos"][:2] for o in pile.objects])
+    assert np.ptp(xy, axis=0).max() < 0.35  # dropped together, not spread over the table
+    with pytest.raises(ValueError, match="1 to"):
+        trial_sets.clutter_specs(0, 1, seed=0)
+
+
 def _synthetic_frame(theta: float, length: float = 80, width: float = 24) -> Frame:
     """A flat table at 0.7 m with one raised rectangular object whose long side is at angle ``theta``."""
     depth = np.full((120, 160), 0.7, np.float32)

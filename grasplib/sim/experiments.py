@@ -43,6 +43,9 @@ DETECTORS = {  # report name part → detector arguments
                                      "--model", "data/models/le2010-ndcg-three-finger-sim.npz"),
     "le2010-accuracy-three-finger-sim": ("--method", "le2010-accuracy-three-finger",
                                          "--model", "data/models/le2010-accuracy-three-finger-sim.npz"),
+    "saxena2008-sim": ("--method", "saxena2008", "--model", "data/models/saxena2008-sim.npz"),
+    "saxena2008-image-only-sim": ("--method", "saxena2008-image-only",
+                                  "--model", "data/models/saxena2008-image-only-sim.npz"),
 }
 # Le 2010 Table III: the eight kinds, 20 trials each, Le's four detectors (both hands) and the previous method;
 # desk clearing of 2 to 8 objects, 10 scenes each, Le's NDCG ranking with each hand against the previous method
@@ -50,6 +53,10 @@ LE2010_TRIALS, LE2010_CLEARING = 20, range(2, 9)
 LE2010_DETECTORS = ("le2010-ndcg-sim", "le2010-accuracy-sim", "le2010-ndcg-three-finger-sim",
                     "le2010-accuracy-three-finger-sim", "jiang2011-two-step-rgbd-sim")
 LE2010_CLEARING_DETECTORS = ("le2010-ndcg-sim", "le2010-ndcg-three-finger-sim", "jiang2011-two-step-rgbd-sim")
+# Saxena 2008: Table 1 is the novel-object trials (every novel category, by size class); Table 2 one grasp on each
+# of 40 piles of six novel objects ("more than five"), against the image-only baseline
+SAXENA2008_DETECTORS = ("saxena2008-sim", "saxena2008-image-only-sim")
+SAXENA2008_CLUTTER, SAXENA2008_CLUTTER_TRIALS = 6, 40
 NOVEL_TRIALS, NOVEL_SEED = 10, 0
 NOVEL = ("--objects", "test", "--trials", str(NOVEL_TRIALS), "--seed", str(NOVEL_SEED), "--rows")
 
@@ -61,7 +68,7 @@ def _primitives(trials: int = 10) -> tuple[str, ...]:
 def _reports() -> dict[str, tuple[str, ...]]:
     r: dict[str, tuple[str, ...]] = {}
     for name, det in DETECTORS.items():
-        if name.startswith("le2010-"):  # Le's reports are Table III's, below
+        if name.startswith(("le2010-", "saxena2008")):  # Le's reports are Table III's, Saxena's its own, below
             continue
         r[f"novel_{name}"] = det + NOVEL
         r[f"primitives_{name}"] = det + _primitives()
@@ -71,6 +78,10 @@ def _reports() -> dict[str, tuple[str, ...]]:
     for n in LE2010_CLEARING:
         for name in LE2010_CLEARING_DETECTORS:
             r[f"desk{n}_{name}"] = DETECTORS[name] + ("--clear", str(n), "--trials", "10", "--seed", "0", "--rows")
+    for name in SAXENA2008_DETECTORS:
+        r[f"novel_{name}"] = DETECTORS[name] + NOVEL
+        r[f"clutter{SAXENA2008_CLUTTER}_{name}"] = DETECTORS[name] + (
+            "--clutter", str(SAXENA2008_CLUTTER), "--trials", str(SAXENA2008_CLUTTER_TRIALS), "--seed", "0", "--rows")
     for name in ("jiang2011-two-step-rgbd-sim", "centroid-axis"):
         r[f"novel_{name}_open-rectangle"] = DETECTORS[name] + NOVEL + ("--open", "rectangle")
     for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis"):

@@ -5,6 +5,8 @@ drops). Every scene's seed comes from the experiment's by :func:`~grasplib.sim.t
 
 from __future__ import annotations
 
+import numpy as np
+
 from .primitives import Primitive, TableSpec
 from .trial_specs import CatalogueScene, DatasetScene, trial_seed
 
@@ -67,6 +69,38 @@ def novel_object_specs(trials: int, seed: int, split: str = "test",
         names_ = labelled.get(cat, [])[:trials]
         out += [DatasetScene(n, seed=trial_seed(seed, k, i)) for k, n in enumerate(names_)]
         out += [CatalogueScene((ids[k % len(ids)],), seed=trial_seed(seed, k, i)) for k in range(len(names_), trials)]
+    return out
+
+
+def clutter_specs(n_objects: int, trials: int, seed: int, split: str = "test",
+                  max_draws: int = 20) -> list[CatalogueScene]:
+    """``trials`` cluttered scenes (Saxena 2008 Table 2: more than five objects, touching where they fall), one
+    grasp each: ``n_objects`` distinct catalogue objects of ``split`` (the novel objects) dropped in a pile as the
+    dataset's clutter scenes are (:func:`grasplib.sim.scene.sample_scene`), scene ``k`` seeded
+    :func:`trial_seed` ``(seed, k)``. Its objects are drawn with ``default_rng([scene seed, draw])``, the draw
+    repeated (up to ``max_draws`` times) while a drop leaves an object off the table."""
+    from . import objects as objs
+    from . import scene as dscene
+
+    catalogue = objs.load_catalogue()
+    ids = sorted(o.id for o in catalogue if o.split == split)
+    if not 1 <= n_objects <= len(ids):
+        raise ValueError(f"a clutter scene takes 1 to {len(ids)} {split} objects, got {n_objects}")
+    out = []
+    for k in range(trials):
+        s = trial_seed(seed, k)
+        for draw in range(max_draws):
+            pick = tuple(ids[i] for i in np.random.default_rng([s, draw]).choice(len(ids), n_objects,
+                                                                                  replace=False))
+            try:
+                dscene.sample_scene(f"trial-{s}", "clutter", s, list(pick), catalogue)
+            except RuntimeError:
+                continue
+            out.append(CatalogueScene(pick, seed=s))
+            break
+        else:
+            raise ValueError(f"clutter scene {k} (seed {s}): every one of {max_draws} draws left an object off "
+                             "the table")
     return out
 
 

@@ -57,7 +57,7 @@ from .primitives import PRIMITIVES, Primitive, TableSpec, primitive
 from .trial_config import RobotTrialConfig, Setup, TrialOutcome
 from .trial_reports import summarise
 from .trial_scene import Scene
-from .trial_sets import LE2010_OBJECTS, le2010_object_specs, novel_object_specs, single_object_specs
+from .trial_sets import LE2010_OBJECTS, clutter_specs, le2010_object_specs, novel_object_specs, single_object_specs
 from .trial_specs import TRIALS_PER_GROUP, CatalogueScene, DatasetScene, trial_seed
 
 
@@ -93,6 +93,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="experiment seed (default 0)")
     parser.add_argument("--clear", type=int, default=0, metavar="N",
                         help="instead: table clearing of N objects, --trials scenes")
+    parser.add_argument("--clutter", type=int, default=0, metavar="N",
+                        help="instead: one grasp on each of --trials piles of N novel objects")
     parser.add_argument("--ik", default="jacobian", choices=["jacobian", "builtin"], help="IK solver")
     parser.add_argument("--calibration-error", type=float, default=0.0, help="camera calibration error (m)")
     parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
@@ -141,7 +143,11 @@ def run(args: argparse.Namespace) -> int:
     setup = Setup(trial=replace(RobotTrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
                                 hold=args.hold, open_to=args.open_to, clearance=args.clearance))
     objects: tuple[Primitive, ...] = ()
-    if args.objects == "test":
+    if args.clutter and args.clear:
+        raise UserError("--clutter and --clear are different experiments: give one")
+    if args.clutter:
+        args.objects = "clutter"
+    elif args.objects == "test":
         if args.method == "oracle" and not args.labelled_only:
             missing = drop_labels.unlabelled(novel_object_specs(args.trials, args.seed))
             if missing:
@@ -174,6 +180,9 @@ def run(args: argparse.Namespace) -> int:
                                    else "Le 2010 Table III's kinds: fresh drops of one novel catalogue object each "
                                    "(no physics labels) and a ball primitive (geometric labels)"
                                    if args.objects == "le2010"
+                                   else f"Saxena 2008 Table 2's clutter: one grasp on each pile of {args.clutter} "
+                                   "novel catalogue objects dropped together (no physics labels); success: any "
+                                   "object held" if args.clutter
                                    else "labels: geometric antipodal rectangles of the primitives")}
     with native_stdout_to_stderr():
         _experiment(args, setup, objects, report)
@@ -201,7 +210,10 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
         if args.rows:
             report["rows"] = [[a.to_dict() for a in o.attempts] for o in outs]
     else:
-        if args.objects == "le2010":
+        if args.clutter:
+            specs = clutter_specs(args.clutter, args.trials, args.seed)
+            report["clutter_objects"] = args.clutter
+        elif args.objects == "le2010":
             specs = le2010_object_specs(args.trials, args.seed)
             report["kinds"] = dict(LE2010_OBJECTS)
         elif args.objects == "test":
