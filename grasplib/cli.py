@@ -21,6 +21,7 @@ COMMANDS = {
     "le-labels": ("grasplib.sim.le_labelling", "physics labels of Le 2010's contact candidates (pairs and triples)"),
     "saxena-labels": ("grasplib.sim.saxena_labelling", "physics labels of Saxena 2008's gripper configurations"),
     "le-ranking": ("grasplib.le2010_offline", "Le 2010 Tables I-II offline: NDCG against accuracy training"),
+    "saxena-ablation": ("grasplib.saxena2008_offline", "Saxena 2008 offline: what the image and cloud terms add"),
     "trials": ("grasplib.sim.trials", "robot grasp trials in PyBullet"),
     "experiments": ("grasplib.sim.experiments", "remake the committed trial reports of data/trials/"),
     "notebooks": ("grasplib.notebooks", "execute the notebooks in order, in place"),
