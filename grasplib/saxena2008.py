@@ -40,6 +40,7 @@ configurations ranked by the cloud term alone.
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 from typing import ClassVar
 
@@ -126,31 +127,48 @@ class Saxena2008(Detector):
                          + float(self.model["intercept"][0]))
 
     def detect(self, frame: Frame) -> Detections:
-        """Every sampled configuration of the frame, ranked by Eq. 2's log-probability, best first."""
+        """Every sampled configuration of the frame, ranked by Eq. 2's log-probability, best first. ``meta``
+        ``timing_ms`` splits the time: ``table`` (the plane and the above-table mask), ``image`` (the image term's
+        points), ``samples`` (drawing the configurations), ``cloud`` (their features and the cloud term) and
+        ``output`` (poses and image rectangles)."""
         self._require_fitted()
+        clock, timing = time.perf_counter(), {}
+
+        def lap(part: str) -> None:
+            nonlocal clock
+            now = time.perf_counter()
+            timing[part] = round(1e3 * (now - clock), 3)
+            clock = now
+
         plane = self.table(frame)
         allowed = self.above_table(frame, plane)  # a FrameError naming a frame without valid depth
+        lap("table")
         if self.use_image:
             top = self.image.top_points(frame, self.points, self.separation_px, allowed)
         else:
             top = uniform_points(frame, self.points, self.separation_px, self.image.config.stride_px,
                                  np.random.default_rng([self.seed, 2]), allowed)
+        lap("image")
         if len(top.points) == 0:
             det = Detections.empty()
-            det.meta = {"points": 0, "configurations": 0}
+            det.meta = {"points": 0, "configurations": 0, "timing_ms": timing}
             return det
         s = self.configurations(frame, top.points, self.samples if self.use_cloud else 1,
                                 np.random.default_rng([self.seed, 1]), plane)
         configs = s.configurations
+        lap("samples")
         log_image = np.log(np.clip(top.probability, 1e-300, 1.0))[s.point]
         score = log_image + (self.cloud_log_probability(frame, configs) if self.use_cloud and len(configs) else 0.0)
+        lap("cloud")
         # a pose's position is its seed point on the seen surface: a robot trial goes its own depth past it
         poses = [replace(sampling.to_gripper_pose(configs, k), position=top.points[s.point[k]].copy())
                  for k in range(len(configs))]
         corners = rect.centre_to_corners(sampling.image_rectangle(configs, frame.K)) if len(configs) \
             else np.zeros((0, 4, 2))
         det = Detections.ranked(corners, score, poses=poses)
-        det.meta = {"points": len(top.points), "configurations": len(configs), "short_points": s.short}
+        lap("output")
+        det.meta = {"points": len(top.points), "configurations": len(configs), "short_points": s.short,
+                    "timing_ms": timing}
         return det
 
     # ------------------------------------------------------------ training

@@ -44,6 +44,7 @@ def test_the_score_is_the_log_of_both_terms_and_every_configuration_is_feasible(
     f = frames[3]
     d = det.detect(f)
     assert len(d) == d.meta["configurations"] > 0 and d.poses is not None
+    assert set(d.meta["timing_ms"]) == {"table", "image", "samples", "cloud", "output"}  # bench detect's parts
     down, offset = det.table(f)
     top = det.image.top_points(f, det.points, det.separation_px, det.above_table(f, (down, offset)))
     # every pose's position is one of the image term's points, and each point is above the table
