@@ -306,6 +306,11 @@ def test_clutter_scenes_are_piles_of_distinct_novel_objects_that_stay_on_the_tab
         trial_sets.clutter_specs(0, 1, seed=0)
 
 
+def test_size_classes_follow_the_hand_opening():
+    assert [trial_sets.size_class(e) for e in (0.05, 0.08, 0.081, 0.16, 0.17)] == [
+        "small", "small", "medium", "medium", "large"]
+
+
 def _synthetic_frame(theta: float, length: float = 80, width: float = 24) -> Frame:
     """A flat table at 0.7 m with one raised rectangular object whose long side is at angle ``theta``."""
     depth = np.full((120, 160), 0.7, np.float32)

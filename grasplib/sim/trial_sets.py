@@ -72,6 +72,22 @@ def novel_object_specs(trials: int, seed: int, split: str = "test",
     return out
 
 
+SIZE_CLASSES = ("small", "medium", "large")
+
+
+def size_class(extent: float) -> str:
+    """Saxena 2008 Table 1's size class of an object whose largest extent is ``extent`` (m): its footnote's rule
+    scaled to this project's hand and objects. **small** when the open Panda hand can enclose it (``extent`` at most
+    its opening, :attr:`grasplib.sim.robot.RobotConfig.max_opening`), **medium** up to twice that, **large**
+    beyond. (The paper: medium about 1.5–3 times the hand's size, large otherwise, some objects 4 ft long; the
+    catalogue's objects are 2–19 cm, and a class between 1 and 1.5 times the hand, which the paper leaves out, is
+    counted medium.) The same classes serve both hands."""
+    from .robot import RobotConfig
+
+    opening = RobotConfig().max_opening
+    return "small" if extent <= opening else "medium" if extent <= 2 * opening else "large"
+
+
 def clutter_specs(n_objects: int, trials: int, seed: int, split: str = "test",
                   max_draws: int = 20) -> list[CatalogueScene]:
     """``trials`` cluttered scenes (Saxena 2008 Table 2: more than five objects, touching where they fall), one
