@@ -11,8 +11,12 @@ Protocol (every result file carries it under ``protocol``):
 * **Learners**, the detectors' own (:mod:`grasplib.le2010`): ``accuracy`` (a linear SVM, Good or Very Good against
   Bad) and ``ndcg`` (the NDCG@10 structural SVM, tied grades by the latent ideal ranking), with ``ndcg-average``
   (the same with the average of the ideal rankings as ground truth: the convex form, for comparison); and
-  ``jiang2011`` (Table II's previous method, here Jiang's SVM-rank, the committed two-step RGB-D model trained on
-  the same simulated training objects' rectangles), scoring each pair's executed rectangle with its own features.
+  ``saxena2008`` (Table II's previous method, the paper's: Saxena 2008's image and cloud terms, the committed
+  model trained on the same simulated training objects, ``evaluate --method saxena2008 --sim``) scoring each pair
+  as the parallel-jaw configuration that closes on its contacts, approaching along the optical axis
+  (:func:`grasplib.saxena2008_sampling.contact_pair_configurations`; the image term at the pair's midpoint), and
+  ``jiang2011`` (Jiang's SVM-rank, the committed two-step RGB-D model trained on the same simulated training
+  objects' rectangles), scoring each pair's executed rectangle with its own features; both for pairs only.
   Each learner's ``C`` is chosen from
   :data:`C_GRID` by 3-fold cross-validation over the training objects (a fold holds out whole objects), each by its
   own objective: classification accuracy for ``accuracy``, NDCG@10 for ``ndcg``.
@@ -51,9 +55,10 @@ PAPER = {"table1": {"accuracy": {"accuracy": 93.67, "ndcg@10": 83.27}, "ndcg": {
 class Query:
     """One scene's labelled candidates: ``X`` features, ``g`` grades, ``params`` executed rectangles, and names."""
 
-    def __init__(self, frame, X, g, params):
+    def __init__(self, frame, X, g, params, contacts):
         self.scene, self.object = frame.meta["scene"], frame.meta.get("object_name")
         self.split, self.X, self.g, self.params = frame.meta["split"], X, g, params
+        self.contacts = contacts
 
 
 def load_queries(hand: str = "parallel", frames=None, progress: bool = True) -> tuple[list[Query], list, int]:
@@ -75,7 +80,7 @@ def load_queries(hand: str = "parallel", frames=None, progress: bool = True) -> 
             continue
         X = le_features.frame_features(f, contacts).astype(float)
         params = le.executed_params(le.pair_candidates(f, contacts), f.K.fx) if contacts.shape[1] == 2 else None
-        out.append(Query(f, X, g, params))
+        out.append(Query(f, X, g, params, contacts))
         kept.append(f)
         if progress and (i + 1) % 50 == 0:
             print(f"le-ranking: features of {i + 1}/{len(frames)} frames", file=sys.stderr, flush=True)
@@ -176,7 +181,31 @@ def jiang_scores(det, frames: list, queries: list[Query]) -> list[np.ndarray]:
     return out
 
 
-def study(hand: str = "parallel", repeats: int = 5, jiang_model: Path | None = None, progress: bool = True) -> dict:
+def saxena_scores(det, frames: list, queries: list[Query]) -> list[np.ndarray]:
+    """Saxena's Eq. 2 log-probability of each query's pairs (``det``: a loaded parallel-jaw Saxena 2008 model) as
+    configurations closing on their contacts (module docstring); a pair without depth at a contact ranks below
+    the query's others."""
+    from . import le2010_candidates as le
+    from . import saxena2008_sampling
+
+    by = {f.meta["scene"]: f for f in frames}
+    out = []
+    for q in queries:
+        f = by[q.scene]
+        near = le_features.nearest_depth_map(np.asarray(f.depth_as("z"), float), le.DEFAULT.contact_window_px)
+        P = le_features.contact_points(near, f.K, q.contacts)
+        ok = np.all(np.isfinite(P), axis=(1, 2)) & (np.linalg.norm(P[:, 1] - P[:, 0], axis=1) > 1e-6)
+        s = np.full(len(q.g), -np.inf)
+        if ok.any():
+            configs = saxena2008_sampling.contact_pair_configurations(P[ok, 0], P[ok, 1], [0.0, 0.0, 1.0])
+            mid = q.contacts[ok].mean(axis=1)
+            s[ok] = det.image_log_probability(f, mid) + det.cloud_log_probability(f, configs)
+        out.append(np.where(ok, s, s[ok].min() - 1.0) if ok.any() else np.zeros(len(s)))
+    return out
+
+
+def study(hand: str = "parallel", repeats: int = 5, jiang_model: Path | None = None, progress: bool = True,
+          saxena_model: Path | None = None) -> dict:
     """Tables I and II as the module docstring describes them; returns the JSON-ready result."""
     t0 = time.perf_counter()
     queries, frames, empty = load_queries(hand, progress=progress)
@@ -218,6 +247,11 @@ def study(hand: str = "parallel", repeats: int = 5, jiang_model: Path | None = N
         js, train_s = jiang_scores(det, frames, test), jiang_scores(det, frames, train)
         thr = best_threshold(np.concatenate(train_s), np.concatenate([q.g >= 1 for q in train]))
         out["learners"]["jiang2011"] = {"model": paths.relative(model), **measure(test, js, thr)}
+        model = saxena_model or paths.DATA / "models" / "saxena2008-sim.npz"
+        det = load_detector(model)
+        ss, train_s = saxena_scores(det, frames, test), saxena_scores(det, frames, train)
+        thr = best_threshold(np.concatenate(train_s), np.concatenate([q.g >= 1 for q in train]))
+        out["learners"]["saxena2008"] = {"model": paths.relative(model), **measure(test, ss, thr)}
     out["seconds"] = round(time.perf_counter() - t0, 1)
     return out
 

@@ -126,6 +126,15 @@ class Saxena2008(Detector):
         return log_expit(((X - self.model["mean"]) / self.model["scale"]) @ self.model["coef"]
                          + float(self.model["intercept"][0]))
 
+    def image_log_probability(self, frame: Frame, pixels: np.ndarray) -> np.ndarray:
+        """``log P(y = 1 | I)`` ``(N,)`` at the image term's grid pixels nearest ``pixels`` ``(N, 2)`` ``(x, y)``:
+        the image term of configurations centred there (another method's candidates, labelled ones)."""
+        logit, rows, cols = self.image.decision_map(frame)
+        pixels = np.asarray(pixels, float).reshape(-1, 2)
+        r = np.abs(rows[None, :] - pixels[:, 1:2]).argmin(axis=1)
+        c = np.abs(cols[None, :] - pixels[:, 0:1]).argmin(axis=1)
+        return log_expit(logit[r, c])
+
     def detect(self, frame: Frame) -> Detections:
         """Every sampled configuration of the frame, ranked by Eq. 2's log-probability, best first. ``meta``
         ``timing_ms`` splits the time: ``table`` (the plane and the above-table mask), ``image`` (the image term's

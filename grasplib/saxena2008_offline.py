@@ -46,19 +46,9 @@ def top1(good: np.ndarray, score: np.ndarray) -> float:
     return float(good[best].mean())
 
 
-def image_log_probability(det, frame, pixels: np.ndarray) -> np.ndarray:
-    """The image term's log-probability ``(N,)`` at the grid pixels nearest ``pixels`` ``(N, 2)`` ``(x, y)``."""
-    from scipy.special import log_expit
-
-    logit, rows, cols = det.image.decision_map(frame)
-    r = np.abs(rows[None, :] - pixels[:, 1:2]).argmin(axis=1)
-    c = np.abs(cols[None, :] - pixels[:, 0:1]).argmin(axis=1)
-    return log_expit(logit[r, c])
-
-
 def scene_scores(det, frame, labels) -> dict[str, np.ndarray]:
     """Each of :data:`SCORES` for ``labels`` (a scene's :class:`~grasplib.sim.saxena_labelling.HandLabels`)."""
-    image = image_log_probability(det, frame, labels.pixels)
+    image = det.image_log_probability(frame, labels.pixels)
     cloud = det.cloud_log_probability(frame, labels.configurations)
     return {"chance": np.zeros(len(image)), "image": image, "cloud": cloud, "both": image + cloud}
 

@@ -359,6 +359,33 @@ def to_gripper_pose(configs: saxena.Configuration, k: int) -> GripperPose:
                        width=float(configs.opening[k]), jaw=saxena.DEFAULT.volume("parallel").finger_width)
 
 
+def contact_pair_configurations(a, b, approach, grasp_depth: float = 0.015, margin: float = 0.005
+                                ) -> saxena.Configuration:
+    """Parallel-jaw configurations that close on contact pairs ``a``, ``b`` ``(N, 3)`` (camera frame, metres):
+    the closing line through the contacts, the approach the direction ``approach`` ``(3,)`` made orthogonal to it
+    (the optical axis for a grasp seen from the camera), the hand centre the contacts' midpoint pushed
+    ``grasp_depth`` along the approach (the middle of :class:`SamplingConfig`'s range: the fingertips past the
+    seen edge), the opening the contacts' distance and ``margin`` each side, capped at the hand's. Scores
+    another method's contact pairs with the cloud term. ``ValueError`` for coincident contacts or a closing line
+    along the approach."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    d = b - a
+    dist = np.linalg.norm(d, axis=1)
+    if np.any(dist < 1e-9):
+        raise ValueError(f"contact_pair_configurations: pair {int(np.argmax(dist < 1e-9))} has coincident contacts")
+    closing = d / dist[:, None]
+    u = _unit(approach, "approach")
+    app = u[None, :] - (closing @ u)[:, None] * closing
+    norm = np.linalg.norm(app, axis=1)
+    if np.any(norm < 1e-6):
+        raise ValueError(f"contact_pair_configurations: pair {int(np.argmax(norm < 1e-6))} closes along the "
+                         "approach")
+    app /= norm[:, None]
+    vol = saxena.DEFAULT.volume("parallel")
+    opening = np.clip(dist + 2 * margin, 1e-3, vol.max_opening)
+    return saxena.Configuration((a + b) / 2 + grasp_depth * app, app, closing, opening)
+
+
 def image_rectangle(configs: saxena.Configuration, K: Intrinsics) -> np.ndarray:
     """Centre-form rectangles ``(N, 5)`` ``(x, y, theta, w, h)`` (pixels, radians; :mod:`grasplib.rectangles`):
     the projected hand centre, the image angle of the closing direction there (the projection's derivative),

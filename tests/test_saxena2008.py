@@ -4,6 +4,7 @@ training labels."""
 from __future__ import annotations
 
 import shutil
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -122,3 +123,27 @@ def test_training_without_good_configurations_is_refused_with_the_counts(frames,
     bare = [type(f)(**{**f.__dict__, "positives": f.positives[:0]})]
     with pytest.raises(ValueError):
         S.Saxena2008Parallel(points=2, samples=4, labels_folder=str(tmp_path)).fit(bare)
+
+
+def test_another_method_s_contact_pairs_are_scored_as_the_configurations_closing_on_them(frames, fitted):
+    from grasplib import le2010_offline as offline
+    from grasplib.features import le as le_features
+
+    det, _ = fitted
+    f = frames[3]
+    d = det.detect(f)
+    centre = np.rint(rect.corners_to_centre(d.corners[:1])[0, :2])
+    contacts = np.array([[centre - [6, 0], centre + [6, 0]], [centre - [0, 5], centre + [0, 5]],
+                         [centre, centre]])  # coincident contacts: no closing line, ranked last
+    q = SimpleNamespace(scene=f.meta["scene"], contacts=contacts, g=np.array([1, 0, 0]))
+    (s,) = offline.saxena_scores(det, [f], [q])
+    near = le_features.nearest_depth_map(np.asarray(f.depth_as("z"), float), 2)
+    P = le_features.contact_points(near, f.K, contacts[:2])
+    configs = sampling.contact_pair_configurations(P[:, 0], P[:, 1], [0.0, 0.0, 1.0])
+    want = det.image_log_probability(f, contacts[:2].mean(axis=1)) + det.cloud_log_probability(f, configs)
+    assert np.allclose(s[:2], want) and s[2] < s[:2].min()
+    # the image term at a pixel is the probability map's value at the nearest grid pixel
+    pm = det.image.probability_map(f)
+    r, c = np.searchsorted(pm.rows, centre[1] - 1), np.searchsorted(pm.cols, centre[0] - 1)
+    px = np.array([[pm.cols[c], pm.rows[r]]], float)
+    assert np.allclose(np.exp(det.image_log_probability(f, px)), pm.prob[r, c])

@@ -17,6 +17,7 @@ from grasplib.frame import Frame, FrameError
 from grasplib.saxena2008_sampling import (
     WORLD_TABLE_TOP,
     SamplingConfig,
+    contact_pair_configurations,
     feasible,
     image_rectangle,
     max_opening_at,
@@ -316,3 +317,18 @@ def test_a_tilted_configuration_s_rectangle_follows_the_projected_closing_line()
         to_gripper_pose(_draw(1, "three-finger"), 0)
     with pytest.raises(ValueError, match="in front of the camera"):
         image_rectangle(_config([0, 0, -0.1], [0, 0, 1.0], [1.0, 0, 0]), K)
+
+
+def test_a_contact_pair_becomes_the_configuration_that_closes_on_it():
+    a = np.array([[0.0, 0.0, 0.5], [0.1, 0.0, 0.6]])
+    b = np.array([[0.04, 0.0, 0.5], [0.1, 0.2, 0.6]])  # the second pair wider than the hand
+    c = contact_pair_configurations(a, b, [0.0, 0.3, 1.0], grasp_depth=0.01, margin=0.005)
+    assert np.allclose(c.closing, [[1, 0, 0], [0, 1, 0]])
+    assert np.allclose(np.einsum("ij,ij->i", c.approach, c.closing), 0) and np.all(c.approach[:, 2] > 0.9)
+    assert np.allclose(c.approach[0], np.array([0.0, 0.3, 1.0]) / np.hypot(0.3, 1.0))
+    assert np.allclose(c.centre, (a + b) / 2 + 0.01 * c.approach)
+    assert np.allclose(c.opening, [0.05, S.DEFAULT.volume("parallel").max_opening])
+    with pytest.raises(ValueError, match="coincident"):
+        contact_pair_configurations(a, a, [0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="along the approach"):
+        contact_pair_configurations(a[:1], a[:1] + [0.0, 0.0, 0.05], [0.0, 0.0, 1.0])
