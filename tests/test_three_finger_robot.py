@@ -183,3 +183,23 @@ def test_table_clearing_with_a_three_finger_detector_takes_the_can_off_the_table
     spec = P.TableSpec((CAN,), seed=5, spread=0.0)
     out = clearing.clear_table(spec, "triples", FAST, detector=Triples(rim(CAN.size[0], CAN.size[2])))
     assert out.cleared == 1 and len(out.attempts) == 1 and out.attempts[0].held, out
+
+
+def test_a_wrist_turn_past_joint_7s_limit_is_found_from_the_other_half_of_its_range():
+    from grasplib.sim import three_finger_trial
+
+    kin = ik.Kinematics(THREE)
+    try:
+        rest = np.asarray(kin.rest, float)
+        q = rest.copy()
+        q[6] = -2.5  # reached from rest by turning the long way round, through joint 7's upper limit
+        target = kin.fk(q)
+        first = ik.solve(kin, target, rest)
+        assert not first.success and "[7]" in first.reason
+        starts = three_finger_trial.wrist_starts(kin, rest)
+        assert len(starts) == 2 and np.array_equal(starts[0], rest)
+        assert np.isclose(starts[1][6], rest[6] - np.pi) and np.array_equal(starts[1][:6], rest[:6])
+        r = ik.solve(kin, target, starts[1])
+        assert r.success and r.q[6] < 0, r.reason  # the wrist turned the short way, below its rest angle
+    finally:
+        kin.close()

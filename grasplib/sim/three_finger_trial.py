@@ -96,12 +96,25 @@ def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig) 
     return 0
 
 
+def wrist_starts(kin: ikmod.Kinematics, q: np.ndarray) -> list[np.ndarray]:
+    """The IK's starting configurations for a triple: the arm's own ``q``, then ``q`` with the last joint half a
+    turn away (within its limits). The hand has no half-turn symmetry, so a triple fixes the wrist's angle; a solver
+    warm-started from rest can run into joint 7's limit turning the long way round, and the second start comes from
+    the other half of its range (the parallel jaw has its flipped grasp instead)."""
+    q = np.asarray(q, float)
+    other = q.copy()
+    lo, hi = kin.lower[6], kin.upper[6]
+    other[6] = q[6] - np.pi if q[6] - np.pi >= lo else q[6] + np.pi
+    other[6] = float(np.clip(other[6], lo, hi))
+    return [q, other]
+
+
 def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: ikmod.Kinematics,
             observer: Callable[[str, float], None] | None = None) -> dict:
     """Run the robot part of a trial with the three-finger hand for one candidate (a one-candidate
     :class:`~grasplib.detectors.Detections` with ``contacts`` ``(1, 3, 2)``): its placement (:func:`plan_triple`)
-    → IK → pregrasp → straight approach → close with the hand's grip → lift → hold. Returns the dict of
-    :func:`grasplib.sim.execution.execute`."""
+    → IK (from each of :func:`wrist_starts` until one converges) → pregrasp → straight approach → close with the
+    hand's grip → lift → hold. Returns the dict of :func:`grasplib.sim.execution.execute`."""
     fingers = scene.robot.fingers
     out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
                opening=0.0, ik_iterations=0, sim_time=0.0, approach=(), given_pose=False)
@@ -113,8 +126,12 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
             out.update(failure=pl.failure, detail=pl.detail)
             return out
         T = pl.T
-        r = ikmod.solve(kin, T, scene.robot.joint_positions(), config.ik_method)
-        out["ik_iterations"] += r.iterations
+        r = None
+        for q0 in wrist_starts(kin, scene.robot.joint_positions()):
+            r = ikmod.solve(kin, T, q0, config.ik_method)
+            out["ik_iterations"] += r.iterations
+            if r.success or r.failure_kind == "unreachable":
+                break
         if not r.success:
             kind = "unreachable" if r.failure_kind == "unreachable" else "ik_failure"
             out.update(failure=kind, detail=f"grasp pose: {r.reason}")
