@@ -41,6 +41,9 @@ class Detections:
     * ``poses`` — a full gripper pose in the camera frame (:class:`grasplib.camera.GripperPose`: position,
       closing / plate / approach directions, opening width, metres) for methods that choose their own approach; a
       robot trial executes it as it is. Without it a pose is derived from the rectangle and the depth map.
+    * ``spreads`` ``(N,)`` with ``poses``: the three-finger hand's spread (rad) of each pose, for a method that
+      chooses the hand's whole configuration (the pose's closing direction then runs from the lone finger
+      towards the pair, its width the fingertips' opening).
     * ``contacts`` ``(N, F, 2)`` the ``F`` fingers' contact points in pixels ``(x, y)`` (contact-point methods).
     * ``grades`` ``(N,)`` the predicted grade (0 / 1 / 2: Bad / Good / Very Good) of graded-label learners.
     """
@@ -51,6 +54,7 @@ class Detections:
     contacts: np.ndarray | None = None
     grades: np.ndarray | None = None
     meta: dict = field(default_factory=dict)
+    spreads: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         self.corners = np.asarray(self.corners, float).reshape(-1, 4, 2)
@@ -70,6 +74,12 @@ class Detections:
             self.grades = np.asarray(self.grades, float).reshape(-1)
             if len(self.grades) != n:
                 raise ValueError(f"Detections: {n} rectangles but {len(self.grades)} grades")
+        if self.spreads is not None:
+            self.spreads = np.asarray(self.spreads, float).reshape(-1)
+            if self.poses is None or len(self.spreads) != n:
+                raise ValueError(f"Detections: spreads go with poses, one each ({n} rectangles, "
+                                 f"{len(self.spreads)} spreads, {'no' if self.poses is None else len(self.poses)} "
+                                 "poses)")
 
     @classmethod
     def empty(cls) -> Detections:
@@ -78,7 +88,7 @@ class Detections:
     @classmethod
     def ranked(cls, corners: np.ndarray, scores: np.ndarray, **per_candidate) -> Detections:
         """Candidates in any order, sorted best first (stable: ties keep their order); ``per_candidate`` holds
-        ``poses`` / ``contacts`` / ``grades`` in the same order as ``corners``."""
+        ``poses`` / ``contacts`` / ``grades`` / ``spreads`` in the same order as ``corners``."""
         scores = np.asarray(scores, float).reshape(-1)
         order = np.argsort(-scores, kind="stable")
         return cls(np.asarray(corners, float).reshape(-1, 4, 2)[order], scores[order],
@@ -92,7 +102,7 @@ class Detections:
         idx = np.arange(len(self))[index]
         idx = np.atleast_1d(idx)
         return Detections(self.corners[idx], self.scores[idx], _take(self.poses, idx), _take(self.contacts, idx),
-                          _take(self.grades, idx), dict(self.meta))
+                          _take(self.grades, idx), dict(self.meta), _take(self.spreads, idx))
 
     @property
     def best(self) -> np.ndarray:

@@ -203,3 +203,43 @@ def test_a_wrist_turn_past_joint_7s_limit_is_found_from_the_other_half_of_its_ra
         assert r.success and r.q[6] < 0, r.reason  # the wrist turned the short way, below its rest angle
     finally:
         kin.close()
+
+
+class Configurations:
+    """A stub detector that chooses the three-finger hand's whole configuration (as Saxena 2008 does): world hand
+    frames (columns: closing from F3 towards the pair, plate, approach) at world surface points, with their
+    openings and spreads, best first, given to the trial in the camera frame."""
+
+    hand = "three-finger"
+
+    def __init__(self, *configs):
+        self.configs = configs  # (surface point, rotation, opening, spread)
+
+    def detect(self, frame) -> Detections:
+        from grasplib.camera import GripperPose
+
+        T = np.linalg.inv(CAMERA.T_world_cam)
+        poses = [GripperPose(position=T[:3, :3] @ p + T[:3, 3], rotation=T[:3, :3] @ R, width=o, jaw=0.014)
+                 for p, R, o, _ in self.configs]
+        px = np.array([CAMERA.project(p) for p, *_ in self.configs])
+        params = np.array([[*q, 0.0, 40.0, 20.0] for q in px])
+        return Detections(rect.centre_to_corners(params), np.linspace(1.0, 0.0, len(px)), poses=poses,
+                          spreads=[s for *_, s in self.configs])
+
+
+def test_a_configuration_chosen_whole_is_executed_as_given_and_one_into_the_table_is_refused():
+    top = np.array([0.0, 0.0, CAN.size[2]])
+    down = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])  # approach straight down
+    opening = CAN.size[0] + 2 * ThreeFingerHand().finger_radius
+    spec = P.TableSpec((CAN,), seed=5, spread=0.0)
+    o = trials.run_robot_trial(spec, "configurations", FAST, detector=Configurations((top, down, opening, 0.3)))
+    assert o.held and o.given_pose and o.rank == 0, o
+    assert np.allclose(o.approach, [0.0, 0.0, -1.0], atol=1e-6)
+    # from the side, so low that the fingers would go under the table: refused before the arm moves, the next taken
+    side = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # approach along -x, closing up
+    low = np.array([CAN.size[0] / 2, 0.0, 0.01])
+    o = trials.run_robot_trial(spec, "configurations", FAST,
+                               detector=Configurations((low, side, opening, 0.3), (top, down, opening, 0.3)))
+    assert o.rank == 1 and o.held, o
+    o = trials.run_robot_trial(spec, "configurations", FAST, detector=Configurations((low, side, opening, 0.3)))
+    assert o.failure == "no_clearance" and "below the table" in o.detail, o

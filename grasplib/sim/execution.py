@@ -132,9 +132,10 @@ def trial_on(scene: Scene, method: str, setup: Setup, detector, kin: ikmod.Kinem
         return TrialOutcome(**common, prediction_correct=None, reached=False, grasped=False, held=False,
                             failure="no_detection", detail="the detector returned no rectangle", target="",
                             width=0.0, ik_iterations=0, sim_time=0.0), -1
-    if three and (dets.contacts is None or dets.contacts.shape[1] != 3):
-        raise ValueError(f"{method}: the three-finger hand needs contact triples (Detections.contacts (N, 3, 2)), "
-                         f"got {None if dets.contacts is None else dets.contacts.shape}")
+    if three and dets.spreads is None and (dets.contacts is None or dets.contacts.shape[1] != 3):
+        raise ValueError(f"{method}: the three-finger hand needs contact triples (Detections.contacts (N, 3, 2)) "
+                         "or poses with their spreads, got "
+                         f"{'contacts ' + str(dets.contacts.shape) if dets.contacts is not None else 'neither'}")
     if not setup.trial.clearance:
         rank = 0
     else:

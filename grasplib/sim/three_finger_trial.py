@@ -14,6 +14,14 @@ normal, towards the camera's view direction) with the robot's ``grasp_depth`` an
 (:func:`grasplib.sim.three_finger_plan.plan_clearance`, the trial's ``clearance_margin`` and ``engagement``) and
 stopped short where they would meet it. The TCP is the hand frame, so the placement is the IK's target as it is.
 
+A detector that chooses the hand's whole configuration (Saxena 2008) gives a camera-frame pose and a spread per
+candidate instead (``Detections.poses`` and ``spreads``): the pose's position is the seen surface point, which
+the hand centre goes ``grasp_depth`` past along the pose's approach, and
+:func:`~grasplib.sim.three_finger_plan.centre_pose` puts the palm where the fingertips, closed to the pose's
+opening, meet there (the labeller's placement of the same configuration); the straight fingertips must stay the
+labeller's ``table_clearance`` above the table (such a pose may come from the side), and the clearance check is
+the triples'.
+
 Failures are :data:`~grasplib.sim.trial_config.FAILURES`: a contact without depth is ``no_depth``; a triple the
 hand cannot take (wider than the straight fingers, narrower than the closed hand, collinear) or whose open hand
 meets the seen points is ``no_clearance``, as a rectangle wider than the parallel hand is; after closing, nothing
@@ -24,14 +32,16 @@ triple's widest span (m), ``opening`` the open hand's gap between F3's fingertip
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..camera import GripperPose, project
 from ..detectors import Detections
 from ..features import le as le_features
 from ..le2010_candidates import DEFAULT as CANDIDATES
 from . import ik as ikmod
+from . import three_finger as tf
 from . import three_finger_plan as tp
 from .labelling import GripperTrialConfig
 from .motion import TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
@@ -42,12 +52,14 @@ TABLE_CLEARANCE = GripperTrialConfig().table_clearance  # the labeller's: the ha
 
 
 @dataclass(frozen=True)
-class TriplePlan:
-    """A triple's hand placement in a scene: ``grasp`` (its pose moved clear; ``None`` when it failed),
-    ``target`` the body the contacts are on (-1 none), ``width`` m the contacts' widest span, ``opening`` m the open
-    hand's fingertip gap, ``failure`` / ``detail`` why not."""
+class HandPlan:
+    """A candidate's hand placement in a scene: ``pose`` the hand frame moved clear (the TCP; ``None`` when it
+    failed), ``spread`` rad, ``target`` the body it goes for (-1 none), ``width`` m the grasp's span (a triple's
+    widest, a configuration's opening), ``opening`` m the open hand's fingertip gap, ``failure`` / ``detail`` why
+    not."""
 
-    grasp: tp.ContactGrasp | None
+    pose: tf.HandPose | None
+    spread: float
     target: int
     width: float
     opening: float
@@ -57,10 +69,25 @@ class TriplePlan:
     @property
     def T(self) -> np.ndarray | None:
         """The TCP pose ``4×4`` the IK goes for (the hand frame is the TCP)."""
-        return None if self.grasp is None else self.grasp.pose.matrix
+        return None if self.pose is None else self.pose.matrix
 
 
-def plan_triple(scene: Scene, contacts: np.ndarray, config: RobotTrialConfig) -> TriplePlan:
+def _cleared(scene: Scene, pose: tf.HandPose, spread: float, target: int, width: float,
+             config: RobotTrialConfig) -> HandPlan:
+    """``pose`` stopped short where the open hand at ``spread`` would meet the seen points (with ``clearance``)."""
+    hand = scene.robot.fingers.hand
+    opening = tp.hand_profile(hand, spread).opening
+    if config.clearance:
+        pts, on_table, _ = scene.clearance_points(config)
+        cl, why = tp.plan_clearance(pose.to_hand(pts), hand, spread, config.clearance_margin, config.engagement,
+                                    table=on_table)
+        if cl is None:
+            return HandPlan(None, spread, target, width, opening, "no_clearance", why)
+        pose = pose.moved(pose.approach * cl.shift)
+    return HandPlan(pose, spread, target, width, opening)
+
+
+def plan_triple(scene: Scene, contacts: np.ndarray, config: RobotTrialConfig) -> HandPlan:
     """The hand placement for pixel contacts ``(3, 2)`` on the scene's current frame (module docstring)."""
     frame, window, hand = scene.frame, CANDIDATES.contact_window_px, scene.robot.fingers.hand
     xy = np.asarray(contacts, float).reshape(3, 2)
@@ -68,30 +95,52 @@ def plan_triple(scene: Scene, contacts: np.ndarray, config: RobotTrialConfig) ->
     target = scene.bodies[obj - 1] if obj else -1
     P_cam = le_features.contact_points(le_features.nearest_depth_map(frame.depth, window), frame.K, xy)
     if not np.all(np.isfinite(P_cam)):
-        return TriplePlan(None, target, 0.0, 0.0, "no_depth", "a contact of the triple has no depth reading")
+        return HandPlan(None, 0.0, target, 0.0, 0.0, "no_depth", "a contact of the triple has no depth reading")
     P = scene.camera.to_world(P_cam)
     width = float(max(np.linalg.norm(P[i] - P[j]) for i, j in ((0, 1), (1, 2), (0, 2))))
     hint = scene.camera.rotation_to_world(np.eye(3))[:, 2]  # the camera looks along its +z
     try:
         g = tp.hand_grasp(P, hint, config.grasp_depth, TABLE_CLEARANCE, scene.world.config.table_top, hand=hand)
     except ValueError as e:
-        return TriplePlan(None, target, width, 0.0, "no_clearance", f"the hand cannot take the triple: {e}")
-    opening = tp.hand_profile(hand, g.spread).opening
-    if config.clearance:
-        pts, on_table, _ = scene.clearance_points(config)
-        cl, why = tp.plan_clearance(g.pose.to_hand(pts), hand, g.spread, config.clearance_margin, config.engagement,
-                                    table=on_table)
-        if cl is None:
-            return TriplePlan(None, target, width, opening, "no_clearance", why)
-        g = replace(g, pose=g.pose.moved(g.pose.approach * cl.shift))
-    return TriplePlan(g, target, width, opening)
+        return HandPlan(None, 0.0, target, width, 0.0, "no_clearance", f"the hand cannot take the triple: {e}")
+    return _cleared(scene, g.pose, g.spread, target, width, config)
+
+
+def plan_pose(scene: Scene, pose: GripperPose, spread: float, config: RobotTrialConfig) -> HandPlan:
+    """The hand placement of a configuration a detector chose whole (module docstring): ``pose`` camera frame,
+    its position the seen surface point the hand centre goes ``grasp_depth`` past, its rotation the hand frame
+    (closing from F3 towards the pair, approach), its width the fingertips' opening; ``spread`` rad."""
+    frame, hand = scene.frame, scene.robot.fingers.hand
+    u, v = (int(round(x)) for x in project(pose.position, frame.K))
+    h, w = frame.shape
+    obj = int(frame.object_ids[v, u]) if 0 <= v < h and 0 <= u < w else 0
+    target = scene.bodies[obj - 1] if obj else -1
+    R = scene.camera.rotation_to_world(pose.rotation)
+    centre = scene.camera.to_world(pose.position) + R[:, 2] * config.grasp_depth
+    try:
+        palm, _ = tp.centre_pose(centre, R, pose.width, spread, hand)
+    except ValueError as e:
+        return HandPlan(None, spread, target, pose.width, 0.0, "no_clearance", f"the hand cannot take it: {e}")
+    tips = palm.position + hand.straight_tips(spread) @ palm.rotation.T
+    low = float(np.min(tips[:, 2])) - hand.finger_radius - scene.world.config.table_top
+    if low < TABLE_CLEARANCE:
+        return HandPlan(None, spread, target, pose.width, 0.0, "no_clearance",
+                        f"the fingers would reach {max(0.0, -low) * 1000:.0f} mm below the table's clearance")
+    return _cleared(scene, palm, spread, target, pose.width, config)
+
+
+def plan(scene: Scene, candidates: Detections, k: int, config: RobotTrialConfig) -> HandPlan:
+    """Candidate ``k``'s placement: its own pose and spread when the detector gives them, else its triple."""
+    if candidates.spreads is not None:
+        return plan_pose(scene, candidates.poses[k], float(candidates.spreads[k]), config)
+    return plan_triple(scene, candidates.contacts[k], config)
 
 
 def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig) -> int:
-    """The index of the first of ``detections`` (best first, at most ``clearance_candidates``) whose triple the
-    hand can take clear of the seen points; ``0`` when none is (its trial then fails with its reason)."""
+    """The index of the first of ``detections`` (best first, at most ``clearance_candidates``) the hand can take
+    clear of the seen points; ``0`` when none is (its trial then fails with its reason)."""
     for k in range(min(len(detections), config.clearance_candidates)):
-        if not plan_triple(scene, detections.contacts[k], config).failure:
+        if not plan(scene, detections, k, config).failure:
             return k
     return 0
 
@@ -112,15 +161,16 @@ def wrist_starts(kin: ikmod.Kinematics, q: np.ndarray) -> list[np.ndarray]:
 def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: ikmod.Kinematics,
             observer: Callable[[str, float], None] | None = None) -> dict:
     """Run the robot part of a trial with the three-finger hand for one candidate (a one-candidate
-    :class:`~grasplib.detectors.Detections` with ``contacts`` ``(1, 3, 2)``): its placement (:func:`plan_triple`)
+    :class:`~grasplib.detectors.Detections` with ``contacts`` ``(1, 3, 2)``, or a pose and a spread): its placement
+    (:func:`plan`)
     → IK (from each of :func:`wrist_starts` until one converges) → pregrasp → straight approach → close with the
     hand's grip → lift → hold. Returns the dict of :func:`grasplib.sim.execution.execute`."""
     fingers = scene.robot.fingers
     out = dict(reached=False, grasped=False, held=False, failure="", detail="", target=-1, width=0.0,
-               opening=0.0, ik_iterations=0, sim_time=0.0, approach=(), given_pose=False)
+               opening=0.0, ik_iterations=0, sim_time=0.0, approach=(), given_pose=candidate.spreads is not None)
     run = TrialRun(scene.world, scene.robot, kin, config, list(scene.bodies), observer, after_step=fingers.grip)
     with run.recorded(out):
-        pl = plan_triple(scene, candidate.contacts[0], config)
+        pl = plan(scene, candidate, 0, config)
         out.update(target=pl.target, width=pl.width, opening=pl.opening)
         if pl.failure:
             out.update(failure=pl.failure, detail=pl.detail)
@@ -143,7 +193,7 @@ def execute(scene: Scene, candidate: Detections, config: RobotTrialConfig, kin: 
         if fail:
             out.update(failure=fail, detail=f"approach path: {detail}")
             return out
-        fingers.set_spread(pl.grasp.spread)  # turned while the arm moves to the pregrasp
+        fingers.set_spread(pl.spread)  # turned while the arm moves to the pregrasp
         reached, fail, detail = reach_grasp(run, qs_rev[::-1], T)
         if not reached:
             out.update(failure=fail, detail=detail)
