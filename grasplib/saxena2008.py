@@ -31,6 +31,10 @@ The cloud term's training configurations, per frame, from the first source it ha
   matches a positive rectangle by the Cornell metric and its approach is within ``RECTANGLE_TILT`` of the optical
   axis (a labelled rectangle is a grasp seen from the camera, saying nothing of other approaches).
 
+``saxena2008-three-finger`` is the same for the three-finger hand (:mod:`grasplib.sim.three_finger`): its
+configurations also draw the spread, its cloud features are the hand's (45), its cloud term learns from that hand's
+physics labels, and each detection carries its spread (``Detections.spreads``) for the robot to execute it.
+
 ``saxena2008-image-only`` is the paper's image-only baseline: the same image term, one configuration per point
 with the approach straight down into the table and a drawn roll and opening, ranked by the image term alone.
 ``saxena2008-cloud-only`` is the other half of the ablation: the seed points drawn uniformly among the frame's
@@ -174,7 +178,8 @@ class Saxena2008(Detector):
                  for k in range(len(configs))]
         corners = rect.centre_to_corners(sampling.image_rectangle(configs, frame.K)) if len(configs) \
             else np.zeros((0, 4, 2))
-        det = Detections.ranked(corners, score, poses=poses)
+        extra = {"spreads": configs.spread} if self.hand == "three-finger" else {}
+        det = Detections.ranked(corners, score, poses=poses, **extra)
         lap("output")
         det.meta = {"points": len(top.points), "configurations": len(configs), "short_points": s.short,
                     "timing_ms": timing}
@@ -265,6 +270,13 @@ def learn_cloud(X: np.ndarray, good: np.ndarray, C: float, seed: int = 0) -> dic
 @register("saxena2008")
 class Saxena2008Parallel(Saxena2008):
     """Configurations of the Panda's parallel jaw, ranked by the image and the cloud term (Eq. 2)."""
+
+
+@register("saxena2008-three-finger")
+class Saxena2008ThreeFinger(Saxena2008):
+    """Configurations of the three-finger hand (approach, roll, opening and spread), ranked by both terms."""
+
+    hand = "three-finger"
 
 
 @register("saxena2008-image-only")

@@ -351,12 +351,12 @@ def table_down(frame: Frame, rng: np.random.Generator | None = None, threshold: 
 
 # ------------------------------------------------------------------------------------------------ rectangles
 def to_gripper_pose(configs: saxena.Configuration, k: int) -> GripperPose:
-    """Parallel-jaw configuration ``k`` as a :class:`~grasplib.camera.GripperPose` (camera frame): position the
-    hand centre, rotation columns closing / plate / approach, width the opening, jaw the finger width."""
-    if configs.hand != "parallel":
-        raise ValueError(f"to_gripper_pose is for the parallel jaw; these configurations are {configs.hand!r}")
+    """Configuration ``k`` as a :class:`~grasplib.camera.GripperPose` (camera frame): position the hand centre,
+    rotation columns closing / plate / approach, width the opening, jaw the hand's finger width. For the
+    three-finger hand the closing runs from F3 towards the pair and the spread is not in the pose
+    (``Detections.spreads`` carries it)."""
     return GripperPose(position=configs.centre[k].copy(), rotation=configs.rotation[k],
-                       width=float(configs.opening[k]), jaw=saxena.DEFAULT.volume("parallel").finger_width)
+                       width=float(configs.opening[k]), jaw=saxena.DEFAULT.volume(configs.hand).finger_width)
 
 
 def contact_pair_configurations(a, b, approach, grasp_depth: float = 0.015, margin: float = 0.005

@@ -147,3 +147,19 @@ def test_another_method_s_contact_pairs_are_scored_as_the_configurations_closing
     r, c = np.searchsorted(pm.rows, centre[1] - 1), np.searchsorted(pm.cols, centre[0] - 1)
     px = np.array([[pm.cols[c], pm.rows[r]]], float)
     assert np.allclose(np.exp(det.image_log_probability(f, px)), pm.prob[r, c])
+
+
+def test_the_three_finger_detector_gives_each_pose_its_spread(frames, tmp_path):
+    det = S.Saxena2008ThreeFinger(points=3, samples=6, labels_folder=str(tmp_path)).fit(frames[:3])
+    assert det.model["coef"].shape == (len(cloud.feature_names("three-finger")),)
+    f = frames[3]
+    d = det.detect(f)
+    assert len(d) > 0 and d.spreads is not None and len(d.spreads) == len(d.poses) == len(d)
+    s = det.configurations(f, det.image.top_points(f, det.points, det.separation_px,
+                                                   det.above_table(f, det.table(f))).points,
+                           det.samples, np.random.default_rng([det.seed, 1]), det.table(f))
+    lo, hi = sampling.SamplingConfig().spread
+    assert np.all((d.spreads >= lo) & (d.spreads <= hi)) and set(np.round(d.spreads, 9)) <= set(
+        np.round(s.configurations.spread, 9))
+    assert d.poses[0].jaw == cloud.DEFAULT.volume("three-finger").finger_width
+    assert d[1:3].spreads.tolist() == d.spreads[1:3].tolist()  # slicing keeps them

@@ -313,8 +313,9 @@ def test_a_tilted_configuration_s_rectangle_follows_the_projected_closing_line()
         a, b = cam.project(c.centre[k] + 1e-6 * np.array([-1, 1])[:, None] * c.closing[k], K)
         assert R[k, :2] == pytest.approx(cam.project(c.centre[k], K))
         assert np.cos(R[k, 2] - np.arctan2(*(b - a)[::-1])) ** 2 == pytest.approx(1.0, abs=1e-6)
-    with pytest.raises(ValueError, match="parallel jaw"):
-        to_gripper_pose(_draw(1, "three-finger"), 0)
+    three = _draw(1, "three-finger")
+    pose = to_gripper_pose(three, 0)
+    assert np.allclose(pose.rotation, three.rotation[0]) and pose.jaw == S.DEFAULT.volume("three-finger").finger_width
     with pytest.raises(ValueError, match="in front of the camera"):
         image_rectangle(_config([0, 0, -0.1], [0, 0, 1.0], [1.0, 0, 0]), K)
 
