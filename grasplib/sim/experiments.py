@@ -47,12 +47,11 @@ DETECTORS = {  # report name part → detector arguments
     "saxena2008-image-only-sim": ("--method", "saxena2008-image-only",
                                   "--model", "data/models/saxena2008-image-only-sim.npz"),
 }
-# Le 2010 Table III: the eight kinds, 20 trials each, Le's four detectors (both hands), the previous method (Saxena
-# 2008, the paper's) and Jiang 2011; desk clearing of 2 to 8 objects, 10 scenes each, Le's NDCG ranking with each
-# hand against Jiang 2011
+# Le 2010 Table III: the eight kinds, 20 trials each, Le's four detectors (both hands) and Jiang 2011; desk clearing
+# of 2 to 8 objects, 10 scenes each, Le's NDCG ranking with each hand against Jiang 2011
 LE2010_TRIALS, LE2010_CLEARING = 20, range(2, 9)
 LE2010_DETECTORS = ("le2010-ndcg-sim", "le2010-accuracy-sim", "le2010-ndcg-three-finger-sim",
-                    "le2010-accuracy-three-finger-sim", "saxena2008-sim", "jiang2011-two-step-rgbd-sim")
+                    "le2010-accuracy-three-finger-sim", "jiang2011-two-step-rgbd-sim")
 LE2010_CLEARING_DETECTORS = ("le2010-ndcg-sim", "le2010-ndcg-three-finger-sim", "jiang2011-two-step-rgbd-sim")
 # Saxena 2008: Table 1 is the novel-object trials (every novel category, by size class); Table 2 one grasp on each
 # of 40 piles of six novel objects ("more than five"), against the image-only baseline
