@@ -1,6 +1,7 @@
 """Robot trials execute a detector's own gripper pose (``Detections.poses``) as it is — here approaches 45° off
 vertical — and the finger-clearance check refuses given poses whose fingers would go through the table or land on
-the object. A detector without poses is executed from its rectangles (tests/test_trials.py)."""
+the object, and passes over one the arm cannot reach. A detector without poses is executed from its rectangles
+(tests/test_trials.py)."""
 
 from dataclasses import replace
 
@@ -125,3 +126,26 @@ def test_a_given_pose_whose_pads_would_land_on_the_object_is_refused(built):
     o, _ = execution.trial_on(scene, "given", FAST, GivenPoses([(position, R, 0.06)], scene.camera), kin, None)
     assert o.given_pose and (o.failure, o.reached, o.sim_time) == ("no_clearance", False, 0.0), o
     assert "no opening clears the depth map" in o.detail
+
+
+def test_a_given_pose_the_arm_cannot_reach_is_passed_over_for_the_next():
+    # a can at the table's far side: approached 30° off vertical towards the robot's base (the hand turned back
+    # on the arm) it is clear of the depth map and the table but out of the Panda's reach; the next pose, 45° off
+    # vertical away from the base, is taken and holds it
+    scene = trial_scene.Scene.build(P.TableSpec((P.primitive("can"),), seed=5, spread=0.0, centre=(0.2, 0.0)), FAST)
+    kin = ik.Kinematics(FAST.robot)
+    try:
+        rest = scene.robot.joint_positions()
+        top = top_of(scene, "can")
+        back, away = (side_grasp(top, tilt) for tilt in (-30.0, TILT))
+        d = GivenPoses([(*back, 0.06)], scene.camera).detect(scene.frame)
+        T, width = grasp_pose.grasp_pose_world(scene.frame, rect.corners_to_centre(d.corners[0])[0], scene.camera,
+                                               FAST.trial, d.poses[0])
+        cleared = grasp_pose.clear_pose(scene, T, width, FAST.trial, kin, table=True)[0]
+        assert cleared is not None and not grasp_pose.reachable(kin, cleared, [rest], FAST.trial)
+        o, _ = execution.trial_on(scene, "given", FAST, GivenPoses([(*back, 0.06), (*away, 0.06)], scene.camera),
+                                  kin, None)
+        assert o.rank == 1 and o.held, o
+    finally:
+        kin.close()
+        scene.close()

@@ -54,9 +54,10 @@ LE2010_DETECTORS = ("le2010-ndcg-sim", "le2010-accuracy-sim", "le2010-ndcg-three
                     "le2010-accuracy-three-finger-sim", "jiang2011-two-step-rgbd-sim")
 LE2010_CLEARING_DETECTORS = ("le2010-ndcg-sim", "le2010-ndcg-three-finger-sim", "jiang2011-two-step-rgbd-sim")
 # Saxena 2008: Table 1 is the novel-object trials (every novel category, by size class); Table 2 one grasp on each
-# of 40 piles of six novel objects ("more than five"), against the image-only baseline
+# of 40 piles of six novel objects ("more than five"); Table 3 one grasp on each of 50 dish racks; each against the
+# image-only baseline
 SAXENA2008_DETECTORS = ("saxena2008-sim", "saxena2008-image-only-sim")
-SAXENA2008_CLUTTER, SAXENA2008_CLUTTER_TRIALS = 6, 40
+SAXENA2008_CLUTTER, SAXENA2008_CLUTTER_TRIALS, SAXENA2008_RACK_TRIALS = 6, 40, 50
 NOVEL_TRIALS, NOVEL_SEED = 10, 0
 NOVEL = ("--objects", "test", "--trials", str(NOVEL_TRIALS), "--seed", str(NOVEL_SEED), "--rows")
 
@@ -82,6 +83,8 @@ def _reports() -> dict[str, tuple[str, ...]]:
         r[f"novel_{name}"] = DETECTORS[name] + NOVEL
         r[f"clutter{SAXENA2008_CLUTTER}_{name}"] = DETECTORS[name] + (
             "--clutter", str(SAXENA2008_CLUTTER), "--trials", str(SAXENA2008_CLUTTER_TRIALS), "--seed", "0", "--rows")
+        r[f"rack_{name}"] = DETECTORS[name] + ("--rack", "--trials", str(SAXENA2008_RACK_TRIALS), "--seed", "0",
+                                               "--rows")
     for name in ("jiang2011-two-step-rgbd-sim", "centroid-axis"):
         r[f"novel_{name}_open-rectangle"] = DETECTORS[name] + NOVEL + ("--open", "rectangle")
     for name in ("jiang2011-two-step-rgbd-sim", "oracle", "centroid-axis"):

@@ -18,6 +18,7 @@ from ..camera import DepthMissingError, GripperPose, rectangle_to_pose
 from ..detectors import Detections
 from ..frame import Frame
 from . import ik as ikmod
+from .motion import reachable
 from .robot import EyeToHandCamera, gripper_rotation
 from .trial_config import RobotTrialConfig
 from .trial_scene import Scene
@@ -133,7 +134,11 @@ def lowest_point(profile: clearance.GripperProfile, T: np.ndarray, back: float =
 
 def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig, kin: ikmod.Kinematics) -> int:
     """The index of the first of ``detections`` (best first, at most ``clearance_candidates``) whose grasp is
-    clear in either half turn; ``0`` when none is (its trial then fails as ``no_clearance``)."""
+    clear in either half turn; ``0`` when none is (its trial then fails with its reason). A detector's own pose,
+    which may come from any side, must also be one the arm reaches, with its approach
+    (:func:`grasplib.sim.motion.reachable`): a method that chooses the approach itself keeps the best
+    configuration the arm can take, as Saxena 2008's inference over the arm's joints does; a rectangle's pose,
+    always from the camera's side, is reached or not at execution."""
     for k in range(min(len(detections), config.clearance_candidates)):
         pose = candidate_pose(detections, k)
         try:
@@ -141,7 +146,9 @@ def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig, 
                                         config, pose)
         except DepthMissingError:
             continue
-        if any(clear_pose(scene, q, width, config, kin, table=pose is not None)[0] is not None
-               for q in (T, flip(T))):
-            return k
+        for q in (T, flip(T)):
+            cleared = clear_pose(scene, q, width, config, kin, table=pose is not None)[0]
+            if cleared is not None and (pose is None or reachable(kin, cleared, [scene.robot.joint_positions()],
+                                                                  config)):
+                return k
     return 0

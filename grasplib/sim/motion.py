@@ -141,6 +141,27 @@ def solve_path(run: TrialRun, poses: list[np.ndarray], q0: np.ndarray) -> tuple[
     return qs, "", "", total
 
 
+def reachable(kin: ikmod.Kinematics, T_grasp: np.ndarray, starts: list[np.ndarray], config: RobotTrialConfig
+              ) -> bool:
+    """Whether the arm reaches the grasp ``T_grasp`` and the straight approach to it: an IK solution of the grasp
+    from one of ``starts``, and from it, pose by pose back to the pregrasp, of the approach (as a trial moves)."""
+    n_app = max(1, int(round(config.pregrasp / config.approach_step)))
+    for q0 in starts:
+        r = ikmod.solve(kin, T_grasp, q0, config.ik_method)
+        if not r.success:
+            continue
+        q, ok = r.q, True
+        for T in approach_poses(T_grasp, config, n_app)[::-1][1:]:
+            step = ikmod.solve(kin, T, q, config.ik_method)
+            if not step.success:
+                ok = False
+                break
+            q = step.q
+        if ok:
+            return True
+    return False
+
+
 def lifted(client, bodies: list[int], z0: dict, config: RobotTrialConfig) -> list[int]:
     """Bodies risen at least ``held_fraction × lift`` above their height ``z0[body]`` (m) before the lift."""
     return [b for b in bodies

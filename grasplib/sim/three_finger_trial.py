@@ -44,7 +44,7 @@ from . import ik as ikmod
 from . import three_finger as tf
 from . import three_finger_plan as tp
 from .labelling import GripperTrialConfig
-from .motion import TrialRun, approach_poses, lift_and_hold, reach_grasp, solve_path
+from .motion import TrialRun, approach_poses, lift_and_hold, reach_grasp, reachable, solve_path
 from .trial_config import RobotTrialConfig
 from .trial_scene import Scene
 
@@ -136,11 +136,18 @@ def plan(scene: Scene, candidates: Detections, k: int, config: RobotTrialConfig)
     return plan_triple(scene, candidates.contacts[k], config)
 
 
-def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig) -> int:
+def first_clear(scene: Scene, detections: Detections, config: RobotTrialConfig, kin: ikmod.Kinematics) -> int:
     """The index of the first of ``detections`` (best first, at most ``clearance_candidates``) the hand can take
-    clear of the seen points; ``0`` when none is (its trial then fails with its reason)."""
+    clear of the seen points; ``0`` when none is (its trial then fails with its reason). A configuration chosen
+    whole must also be one the arm reaches with its approach (:func:`grasplib.sim.motion.reachable`, from
+    :func:`wrist_starts`), as :func:`grasplib.sim.grasp_pose.first_clear` asks of a parallel-jaw detector's own
+    pose."""
     for k in range(min(len(detections), config.clearance_candidates)):
-        if not plan(scene, detections, k, config).failure:
+        pl = plan(scene, detections, k, config)
+        if pl.failure:
+            continue
+        if detections.spreads is None or reachable(kin, pl.T, wrist_starts(kin, scene.robot.joint_positions()),
+                                                   config):
             return k
     return 0
 

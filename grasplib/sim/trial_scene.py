@@ -4,8 +4,9 @@ eye-to-hand camera (with the pose the robot *believes* it has), and the frame it
 :meth:`Scene.build` takes any trial spec: a :class:`~grasplib.sim.primitives.TableSpec` of primitives (geometric
 labels), a :class:`~grasplib.sim.trial_specs.CatalogueScene` drop (physics labels from its
 :mod:`grasplib.sim.drop_labels` record, when made) or a :class:`~grasplib.sim.trial_specs.DatasetScene` (the
-dataset's own frame and physics labels). :meth:`Scene.cloud` and :meth:`Scene.clearance_points` give the points the
-finger-clearance check works on, as the robot believes them.
+dataset's own frame and physics labels) or a :class:`~grasplib.sim.trial_specs.RackScene` (a dish rack, the rack
+in the empty scene's image as the table is; unlabelled). :meth:`Scene.cloud` and :meth:`Scene.clearance_points`
+give the points the finger-clearance check works on, as the robot believes them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from .primitives import Primitive, TableSpec, place, primitive_labels, spawn_pri
 from .render import Lighting
 from .robot import EyeToHandCamera, Panda, load_panda
 from .trial_config import RobotTrialConfig, Setup
-from .trial_specs import CatalogueScene, DatasetScene
+from .trial_specs import CatalogueScene, DatasetScene, RackScene
 from .world import World, create_world
 
 
@@ -64,7 +65,8 @@ class Scene:
         return [o.body for o in self.objects]
 
     @classmethod
-    def build(cls, spec: TableSpec | CatalogueScene | DatasetScene, setup: Setup | None = None) -> Scene:
+    def build(cls, spec: TableSpec | CatalogueScene | DatasetScene | RackScene, setup: Setup | None = None
+              ) -> Scene:
         """A fresh world, the robot at rest, the empty-table background image, then the objects (settled) and
         the scene image (a dataset scene: its own frame, rendered as the dataset did). ``setup`` defaults to
         :class:`~grasplib.sim.trial_config.Setup`."""
@@ -72,13 +74,24 @@ class Scene:
             return cls._build(spec, Setup() if setup is None else setup)
 
     @classmethod
-    def _build(cls, spec: TableSpec | CatalogueScene | DatasetScene, setup: Setup) -> Scene:
+    def _build(cls, spec: TableSpec | CatalogueScene | DatasetScene | RackScene, setup: Setup) -> Scene:
         if isinstance(spec, DatasetScene):
             return cls._from_dataset(spec, setup)
         rng = np.random.default_rng(spec.seed)
         world = create_world(setup.world)
         camera = believed(EyeToHandCamera.from_config(setup.camera), spec.seed, setup.trial)
-        if isinstance(spec, CatalogueScene):
+        if isinstance(spec, RackScene):
+            from . import objects as objs
+            from . import rack
+
+            scene = cls(world, load_panda(world.client, setup.robot), camera, setup, spec.seed, Lighting())
+            rack.spawn_rack(world.client)  # furniture: in the empty scene's image, as the table is
+            scene.background = scene._capture(labels=False)
+            layout = rack.rack_layout(spec.layout_seed)
+            specs = objs.by_id(objs.load_catalogue())
+            for d, body in zip(layout, rack.place_dishes(world, layout), strict=True):
+                scene.objects.append(SceneObject(specs[d.object_id].name, specs[d.object_id].category, body))
+        elif isinstance(spec, CatalogueScene):
             from . import objects as objs
             from . import scene as dscene
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .primitives import Primitive, TableSpec
-from .trial_specs import CatalogueScene, DatasetScene, trial_seed
+from .trial_specs import CatalogueScene, DatasetScene, RackScene, trial_seed
 
 
 def single_object_specs(objects: tuple[Primitive, ...], trials: int, seed: int) -> list[TableSpec]:
@@ -117,6 +117,30 @@ def clutter_specs(n_objects: int, trials: int, seed: int, split: str = "test",
         else:
             raise ValueError(f"clutter scene {k} (seed {s}): every one of {max_draws} draws left an object off "
                              "the table")
+    return out
+
+
+def rack_specs(trials: int, seed: int, setup=None, max_draws: int = 20) -> list[RackScene]:
+    """``trials`` dish racks (Saxena 2008 Table 3), one grasp each: rack ``k``'s trial seeded :func:`trial_seed`
+    ``(seed, k)``, its layout drawn (:func:`grasplib.sim.rack.rack_layout`) from ``trial_seed · max_draws + draw``,
+    the draw repeated (up to ``max_draws`` times) while physics does not hold the layout (a dish falls over) in the
+    trial's own scene (``setup``, default :class:`~grasplib.sim.trial_config.Setup`: the same world, so the same
+    settling)."""
+    from .trial_scene import Scene
+
+    out = []
+    for k in range(trials):
+        s = trial_seed(seed, k)
+        for draw in range(max_draws):
+            spec = RackScene(s * max_draws + draw, seed=s)
+            try:
+                Scene.build(spec, setup).close()
+            except RuntimeError:
+                continue
+            out.append(spec)
+            break
+        else:
+            raise ValueError(f"rack {k} (seed {s}): physics held none of {max_draws} layouts")
     return out
 
 

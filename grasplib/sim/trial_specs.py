@@ -2,7 +2,8 @@
 (:class:`grasplib.sim.primitives.TableSpec`), and the one rule that derives a trial's seed from an experiment's.
 
 * :class:`CatalogueScene` — catalogue objects dropped and settled fresh, imaged by the trial's fixed camera;
-* :class:`DatasetScene` — a physics-labelled scene of the simulated dataset, imaged by its own camera.
+* :class:`DatasetScene` — a physics-labelled scene of the simulated dataset, imaged by its own camera;
+* :class:`RackScene` — a dish rack with dishes in it (:mod:`grasplib.sim.rack`), imaged by the trial's camera.
 
 A spec is only a description (names and a seed); :class:`grasplib.sim.trial_scene.Scene` builds it.
 """
@@ -35,6 +36,16 @@ class DatasetScene:
     (``single_0002`` …); ``seed`` seeds the trial's own draws (calibration error, detector)."""
 
     name: str
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class RackScene:
+    """Saxena 2008 Table 3's dish rack (:mod:`grasplib.sim.rack`): the rack, and the dishes
+    :func:`~grasplib.sim.rack.rack_layout` draws from ``layout_seed``, settled, imaged by the trial's fixed camera;
+    ``seed`` seeds the trial's own draws. Unlabelled (``prediction_correct`` is ``None``)."""
+
+    layout_seed: int
     seed: int = 0
 
 

@@ -57,12 +57,20 @@ from .primitives import PRIMITIVES, Primitive, TableSpec, primitive
 from .trial_config import RobotTrialConfig, Setup, TrialOutcome
 from .trial_reports import summarise
 from .trial_scene import Scene
-from .trial_sets import LE2010_OBJECTS, clutter_specs, le2010_object_specs, novel_object_specs, single_object_specs
-from .trial_specs import TRIALS_PER_GROUP, CatalogueScene, DatasetScene, trial_seed
+from .trial_sets import (
+    LE2010_OBJECTS,
+    clutter_specs,
+    le2010_object_specs,
+    novel_object_specs,
+    rack_specs,
+    single_object_specs,
+)
+from .trial_specs import TRIALS_PER_GROUP, CatalogueScene, DatasetScene, RackScene, trial_seed
 
 
-def run_robot_trial(spec: TableSpec | CatalogueScene | DatasetScene, method: str, setup: Setup | None = None,
-                    detector=None, observer: Callable[[Scene, str, float], None] | None = None) -> TrialOutcome:
+def run_robot_trial(spec: TableSpec | CatalogueScene | DatasetScene | RackScene, method: str,
+                    setup: Setup | None = None, detector=None,
+                    observer: Callable[[Scene, str, float], None] | None = None) -> TrialOutcome:
     """One complete robot trial on a fresh scene: image → ``method``'s candidates → robot → outcome.
 
     ``setup`` defaults to :class:`~grasplib.sim.trial_config.Setup`, with the hand the detector's candidates are
@@ -95,6 +103,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="instead: table clearing of N objects, --trials scenes")
     parser.add_argument("--clutter", type=int, default=0, metavar="N",
                         help="instead: one grasp on each of --trials piles of N novel objects")
+    parser.add_argument("--rack", action="store_true",
+                        help="instead: one grasp on each of --trials dish racks (Saxena 2008 Table 3)")
     parser.add_argument("--ik", default="jacobian", choices=["jacobian", "builtin"], help="IK solver")
     parser.add_argument("--calibration-error", type=float, default=0.0, help="camera calibration error (m)")
     parser.add_argument("--hold", type=float, default=30.0, help="hold time in simulated seconds (default 30)")
@@ -143,9 +153,11 @@ def run(args: argparse.Namespace) -> int:
     setup = Setup(trial=replace(RobotTrialConfig(), ik_method=args.ik, calibration_error=args.calibration_error,
                                 hold=args.hold, open_to=args.open_to, clearance=args.clearance))
     objects: tuple[Primitive, ...] = ()
-    if args.clutter and args.clear:
-        raise UserError("--clutter and --clear are different experiments: give one")
-    if args.clutter:
+    if sum(map(bool, (args.clutter, args.clear, args.rack))) > 1:
+        raise UserError("--clutter, --clear and --rack are different experiments: give one")
+    if args.rack:
+        args.objects = "rack"
+    elif args.clutter:
         args.objects = "clutter"
     elif args.objects == "test":
         if args.method == "oracle" and not args.labelled_only:
@@ -180,6 +192,9 @@ def run(args: argparse.Namespace) -> int:
                                    else "Le 2010 Table III's kinds: fresh drops of one novel catalogue object each "
                                    "(no physics labels) and a ball primitive (geometric labels)"
                                    if args.objects == "le2010"
+                                   else "Saxena 2008 Table 3's dishwasher: one grasp on each dish rack (two plates "
+                                   "and a bowl on edge between tines, a mug upside down; novel catalogue objects, no "
+                                   "physics labels)" if args.rack
                                    else f"Saxena 2008 Table 2's clutter: one grasp on each pile of {args.clutter} "
                                    "novel catalogue objects dropped together (no physics labels); success: any "
                                    "object held" if args.clutter
@@ -210,7 +225,9 @@ def _experiment(args: argparse.Namespace, setup: Setup, objects: tuple[Primitive
         if args.rows:
             report["rows"] = [[a.to_dict() for a in o.attempts] for o in outs]
     else:
-        if args.clutter:
+        if args.rack:
+            specs = rack_specs(args.trials, args.seed, setup)
+        elif args.clutter:
             specs = clutter_specs(args.clutter, args.trials, args.seed)
             report["clutter_objects"] = args.clutter
         elif args.objects == "le2010":
