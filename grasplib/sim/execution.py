@@ -139,7 +139,7 @@ def trial_on(scene: Scene, method: str, setup: Setup, detector, kin: ikmod.Kinem
     if not setup.trial.clearance:
         rank = 0
     else:
-        rank = three_finger_trial.first_clear(scene, dets, setup.trial) if three else \
+        rank = three_finger_trial.first_clear(scene, dets, setup.trial, kin) if three else \
             first_clear(scene, dets, setup.trial, kin)
     best = dets[rank]
     # a labelled scene without positives (an object wider than the gripper): no prediction can be correct
