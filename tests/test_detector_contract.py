@@ -10,7 +10,6 @@ execute one short robot trial.
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from dataclasses import replace
@@ -19,7 +18,7 @@ import cv2
 import numpy as np
 import pytest
 
-from grasplib import detectors, evaluate, metrics, models, paths
+from grasplib import detectors, evaluate, metrics, models
 from grasplib.frame import Frame, FrameError
 from grasplib.sim import dataset
 
@@ -31,11 +30,7 @@ NAMES = detectors.names()
 @pytest.fixture(scope="module")
 def frames(tmp_path_factory):
     base = tmp_path_factory.mktemp("contract")
-    (base / "scenes").mkdir()
-    for name in TRAIN_SCENES + TEST_SCENES:
-        shutil.copy(paths.DATA / "sim" / "scenes" / f"{name}.json.gz", base / "scenes")
-    out = base / "cornell"
-    dataset.export(base, out, progress=False, point_cloud=False)
+    out = dataset.export_scenes(TRAIN_SCENES + TEST_SCENES, base)
     by = {f.meta["scene"]: f for f in evaluate.sim_frames(out)}
     return [by[n] for n in TRAIN_SCENES], [by[n] for n in TEST_SCENES]
 

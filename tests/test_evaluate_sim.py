@@ -4,7 +4,6 @@ general and object-specific training, on a small export of committed scenes."""
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -20,11 +19,7 @@ SCENES = ["single_0003", "single_0005", "single_0051", "single_0009", "single_00
 @pytest.fixture(scope="module")
 def export(tmp_path_factory):
     base = tmp_path_factory.mktemp("sim")
-    (base / "scenes").mkdir()
-    for name in SCENES:
-        shutil.copy(paths.DATA / "sim" / "scenes" / f"{name}.json.gz", base / "scenes")
-    out = base / "cornell"
-    dataset.export(base, out, progress=False, point_cloud=False)
+    out = dataset.export_scenes(SCENES, base)
     return out
 
 

@@ -3,14 +3,13 @@ training labels."""
 
 from __future__ import annotations
 
-import shutil
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.special import log_expit
 
-from grasplib import evaluate, metrics, paths
+from grasplib import evaluate, metrics
 from grasplib import rectangles as rect
 from grasplib import saxena2008 as S
 from grasplib import saxena2008_sampling as sampling
@@ -23,11 +22,7 @@ SCENES = ["single_0003", "single_0005", "single_0009", "single_0035"]
 @pytest.fixture(scope="module")
 def frames(tmp_path_factory):
     base = tmp_path_factory.mktemp("saxena")
-    (base / "scenes").mkdir()
-    for name in SCENES:
-        shutil.copy(paths.DATA / "sim" / "scenes" / f"{name}.json.gz", base / "scenes")
-    out = base / "cornell"
-    dataset.export(base, out, progress=False, point_cloud=False)
+    out = dataset.export_scenes(SCENES, base)
     by = {f.meta["scene"]: f for f in evaluate.sim_frames(out)}
     return [by[n] for n in SCENES]
 

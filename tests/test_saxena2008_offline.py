@@ -3,12 +3,10 @@ on held-out scenes."""
 
 from __future__ import annotations
 
-import shutil
-
 import numpy as np
 import pytest
 
-from grasplib import evaluate, metrics, paths
+from grasplib import evaluate, metrics
 from grasplib import saxena2008 as S
 from grasplib import saxena2008_offline as O
 from grasplib.sim import dataset, saxena_labelling
@@ -26,11 +24,7 @@ def test_top1_is_the_best_scored_and_shares_ties():
 @pytest.fixture(scope="module")
 def setup(tmp_path_factory):
     base = tmp_path_factory.mktemp("ablation")
-    (base / "scenes").mkdir()
-    for name in TRAIN + TEST:
-        shutil.copy(paths.DATA / "sim" / "scenes" / f"{name}.json.gz", base / "scenes")
-    out = base / "cornell"
-    dataset.export(base, out, progress=False, point_cloud=False)
+    out = dataset.export_scenes(TRAIN + TEST, base)
     frames = {f.meta["scene"]: f for f in evaluate.sim_frames(out)}
     det = S.Saxena2008Parallel(points=4, samples=10).fit([frames[n] for n in TRAIN])
     model = det.save(base / "saxena2008.npz")

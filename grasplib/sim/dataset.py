@@ -349,6 +349,20 @@ def record_frame(record: dict):
     return frame
 
 
+def export_scenes(names: list[str], folder: Path, root: Path = DEFAULT_OUT) -> Path:
+    """A Cornell-layout export of just the scenes ``names`` of the dataset under ``root``, made in ``folder`` (their
+    records copied to ``folder/scenes``, exported to ``folder/cornell`` without point clouds, every record whatever
+    its label quota); returns the export's root, for :func:`grasplib.evaluate.sim_frames`."""
+    import shutil
+
+    (Path(folder) / "scenes").mkdir(parents=True, exist_ok=True)
+    for name in names:
+        shutil.copy(Path(root) / "scenes" / f"{name}.json.gz", Path(folder) / "scenes")
+    out = Path(folder) / "cornell"
+    export(Path(folder), out, progress=False, point_cloud=False)
+    return out
+
+
 def export(root: Path = DEFAULT_OUT, out: Path = EXPORT_ROOT, kind: str | None = None, progress: bool = True,
            point_cloud: bool = True, require_quota: bool = True) -> dict:
     """Export every record that meets its label quota (all records if not ``require_quota``) in Cornell layout
