@@ -17,7 +17,7 @@ and learn on the same queries. ``C`` is each learner's (the structural SVM's wei
 ``LinearSVC``'s the *sum* over candidates, so their scales differ); the defaults are the values the
 cross-validation over the simulated training objects of ``python -m grasplib le-ranking --hand H`` chose for each
 hand's candidates (:mod:`grasplib.le2010_offline`; its result file records the curve): for pairs 10 (NDCG) and
-0.01 (accuracy), for triples 0.01 and 0.01. The camera frame is the robot frame of the
+0.01 (accuracy), for triples 0.1 and 10. The camera frame is the robot frame of the
 distance features (a detector is not told where a robot stands: those columns then repeat the camera's).
 
 Training grades, per frame, from the first source it has:
@@ -257,7 +257,7 @@ class Le2010NDCGThreeFinger(Le2010NDCG):
     """Contact triples for the three-finger hand, ranked by the NDCG@10 structural SVM."""
 
     hand = "three-finger"
-    default_C = 0.01
+    default_C = 0.1
 
 
 @register("le2010-accuracy-three-finger")
@@ -265,3 +265,4 @@ class Le2010AccuracyThreeFinger(Le2010Accuracy):
     """Contact triples for the three-finger hand, ranked by a linear SVM trained for classification accuracy."""
 
     hand = "three-finger"
+    default_C = 10.0
