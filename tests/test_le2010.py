@@ -125,3 +125,15 @@ def test_jiang_scores_given_rectangles_as_its_search_scores_them(small_rgbd, cor
     np.testing.assert_allclose(s, d.scores[:5], rtol=1e-6, atol=1e-6)
     off = rect.corners_to_centre(d.corners[:1]) + np.array([[5000.0, 0, 0, 0, 0]])
     assert small_rgbd.score_rectangles(frame, off)[0] == -np.inf
+
+
+def test_each_detector_s_default_C_is_the_one_its_committed_study_chose():
+    import json
+
+    from grasplib import paths
+    from grasplib.detectors import get
+
+    for hand, suffix in (("parallel", ""), ("three-finger", "-three-finger")):
+        study = json.loads((paths.DATA / "results" / f"le2010_ranking_{hand}.json").read_text())
+        for learner in ("ndcg", "accuracy"):
+            assert get(f"le2010-{learner}{suffix}").default_C == study["learners"][learner]["C"], (hand, learner)
