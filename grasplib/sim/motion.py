@@ -130,9 +130,14 @@ def approach_poses(T_grasp: np.ndarray, config: RobotTrialConfig, n_approach: in
 
 def solve_path(run: TrialRun, poses: list[np.ndarray], q0: np.ndarray) -> tuple[list[np.ndarray], str, str, int]:
     """IK for a sequence of poses, each warm-started from the last. Returns ``(qs, failure, detail, iterations)``."""
+    return _ik_path(run.kin, run.config, poses, q0)
+
+
+def _ik_path(kin: ikmod.Kinematics, config: RobotTrialConfig, poses: list[np.ndarray], q0: np.ndarray
+             ) -> tuple[list[np.ndarray], str, str, int]:
     qs, q, total = [], q0, 0
     for T in poses:
-        r = ikmod.solve(run.kin, T, q, run.config.ik_method)
+        r = ikmod.solve(kin, T, q, config.ik_method)
         total += r.iterations
         if not r.success:
             return qs, ("unreachable" if r.failure_kind == "unreachable" else "ik_failure"), r.reason, total
@@ -146,20 +151,8 @@ def reachable(kin: ikmod.Kinematics, T_grasp: np.ndarray, starts: list[np.ndarra
     """Whether the arm reaches the grasp ``T_grasp`` and the straight approach to it: an IK solution of the grasp
     from one of ``starts``, and from it, pose by pose back to the pregrasp, of the approach (as a trial moves)."""
     n_app = max(1, int(round(config.pregrasp / config.approach_step)))
-    for q0 in starts:
-        r = ikmod.solve(kin, T_grasp, q0, config.ik_method)
-        if not r.success:
-            continue
-        q, ok = r.q, True
-        for T in approach_poses(T_grasp, config, n_app)[::-1][1:]:
-            step = ikmod.solve(kin, T, q, config.ik_method)
-            if not step.success:
-                ok = False
-                break
-            q = step.q
-        if ok:
-            return True
-    return False
+    back_out = approach_poses(T_grasp, config, n_app)[::-1]  # from the grasp back to the pregrasp
+    return any(not _ik_path(kin, config, back_out, q0)[1] for q0 in starts)
 
 
 def lifted(client, bodies: list[int], z0: dict, config: RobotTrialConfig) -> list[int]:
